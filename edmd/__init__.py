@@ -1,0 +1,16 @@
+"""Event-driven (and soft-sphere) simulation of vibrated grains in the SpaceGrains cell.
+
+>>> import edmd
+>>> cell = edmd.SpaceGrainsCell()
+>>> cell.n_compartments
+4
+"""
+from .event_engine import EventEngine, StalledRunError
+from .geometry import PeriodicBox, SpaceGrainsCell
+from .params import Grains, SoftContact
+from .run import Run
+from .simulation import Simulation
+
+__version__ = "0.1.0"
+__all__ = ["EventEngine", "Grains", "PeriodicBox", "Run", "Simulation", "SoftContact",
+           "SpaceGrainsCell", "StalledRunError", "__version__"]

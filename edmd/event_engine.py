@@ -1,0 +1,148 @@
+"""The event-driven engine: arrays, cells and the compiled scheduler behind a small Python class."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _event_kernel as k
+from . import physics as ph
+
+
+class StalledRunError(RuntimeError):
+    """Events keep coming without the clock moving (e.g. a collapse the TC rule cannot stop)."""
+
+
+def _counter_dict(c: np.ndarray) -> dict:
+    return {"events": int(c[k.C_EVENTS]), "collisions": int(c[k.C_PAIR]),
+            "wall_collisions": int(c[k.C_WALL] + c[k.C_EDGE]),
+            "edge_collisions": int(c[k.C_EDGE]), "piston_collisions": int(c[k.C_PISTON]),
+            "tc_collisions": int(c[k.C_TC]), "cell_crossings": int(c[k.C_CELL]),
+            "stale_events": int(c[k.C_STALE]), "horizon_events": int(c[k.C_HORIZON])}
+
+
+def kernel_params(grains, container) -> np.ndarray:
+    """The float parameter array of the kernels: restitutions, friction, radius, TC time."""
+    p = np.zeros(k.P_SIZE)
+    p[k.P_EPS] = grains.restitution
+    p[k.P_EPS_WALL] = grains.effective_wall_restitution
+    p[k.P_MU] = grains.friction
+    p[k.P_BETA0] = grains.tangential_restitution
+    p[k.P_RADIUS] = grains.radius
+    p[k.P_TC] = grains.tc_for(container.impact_speed)
+    return p
+
+
+class EventEngine:
+    """Event-driven hard spheres in a :class:`~edmd.SpaceGrainsCell` or :class:`~edmd.PeriodicBox`.
+
+    Parameters
+    ----------
+    container, grains
+        Geometry and grain parameters.
+    positions, velocities, angular_velocities : (n, 3) arrays [m, m/s, rad/s]
+        State at ``time`` [s] (or, with ``update_times``, the lazy positions at those times).
+    log_size : int
+        Number of physical events (time, type, i, j) to record in :attr:`event_log`.
+    """
+
+    name = "event"
+
+    def __init__(self, container, grains, positions, velocities, angular_velocities=None,
+                 time=0.0, log_size=0, update_times=None, piston_progress=None,
+                 last_collision=None):
+        n = grains.n_grains
+        self.container, self.grains = container, grains
+        self.geom = container.kernel_array()
+        self.params = kernel_params(grains, container)
+        self.pos = np.array(positions, dtype=np.float64).reshape(n, 3)
+        self.vel = np.array(velocities, dtype=np.float64).reshape(n, 3)
+        self.omega = (np.zeros((n, 3)) if angular_velocities is None
+                      else np.array(angular_velocities, dtype=np.float64).reshape(n, 3))
+        self.time = float(time)
+        self.t_upd = (np.full(n, self.time) if update_times is None
+                      else np.array(update_times, dtype=np.float64).reshape(n))
+        self.t_last = (np.full(n, -math.inf) if last_collision is None
+                       else np.array(last_collision, dtype=np.float64))
+        self.count = np.zeros(n, np.int64)
+        self.pfrom = (np.full((n, 2), self.time) if piston_progress is None
+                      else np.array(piston_progress, dtype=np.float64).reshape(n, 2))
+        self.counters = np.zeros(k.C_SIZE, np.int64)
+        self.event_log = np.zeros((log_size, 4))
+        self._log_len = np.zeros(1, np.int64)
+        self._setup_cells()
+        self.ev_t = np.empty(n)
+        self.ev_type = np.empty(n, np.int64)
+        self.ev_code = np.empty(n, np.int64)
+        self.ev_pc = np.empty(n, np.int64)
+        self.heap = np.empty(n, np.int64)
+        self.hpos = np.empty(n, np.int64)
+        k.predict_all(self.time, self.pos, self.vel, self.t_upd, self.count, self.pfrom,
+                      self.geom, self.params, self.gcell, self.head, self.nxt, self.ncell,
+                      self.cell_size, self.origin, self.periodic, self.ev_t, self.ev_type,
+                      self.ev_code, self.ev_pc, self.heap, self.hpos)
+
+    def _setup_cells(self):
+        g, sigma = self.geom, 2 * self.grains.radius
+        self.periodic = g[ph.G_KIND] == ph.KIND_BOX
+        lo = np.array([0.0, 0.0, g[ph.G_ZMIN]])
+        ext = np.array([g[ph.G_LX], g[ph.G_LY], g[ph.G_ZMAX] - g[ph.G_ZMIN]])
+        self.ncell = np.maximum(np.floor(ext / sigma).astype(np.int64), 1)
+        self.cell_size = ext / self.ncell
+        self.origin = lo
+        n = self.pos.shape[0]
+        self.gcell = np.empty((n, 3), np.int64)
+        self.head = np.empty(int(np.prod(self.ncell)), np.int64)
+        self.nxt = np.empty(n, np.int64)
+        self.prv = np.empty(n, np.int64)
+        k.build_cells(self.pos, self.gcell, self.head, self.nxt, self.prv, self.ncell,
+                      self.cell_size, self.origin, self.periodic)
+
+    def advance(self, t_end: float) -> None:
+        """Process every event up to ``t_end`` [s] and stop the clock there."""
+        status, t = k.advance(float(t_end), self.pos, self.vel, self.omega, self.t_upd,
+                              self.t_last, self.count, self.pfrom, self.geom, self.params,
+                              self.gcell, self.head, self.nxt, self.prv, self.ncell,
+                              self.cell_size, self.origin, self.periodic, self.ev_t,
+                              self.ev_type, self.ev_code, self.ev_pc, self.heap, self.hpos,
+                              self.counters, self.event_log, self._log_len)
+        if status == k.STATUS_STALLED:
+            g = int(self.heap[0])
+            raise StalledRunError(
+                f"run stalled at t = {t:.9g} s: {k.STALL_EVENTS} events without the clock "
+                f"moving (grain {g}, event '{ph.EVENT_NAMES[self.ev_type[g]]}')")
+        self.time = float(t_end)
+
+    # -- state at self.time ---------------------------------------------------------------------
+    @property
+    def positions(self) -> np.ndarray:
+        """(n, 3) positions at :attr:`time` [m] (folded into the box if periodic)."""
+        p = self.pos + self.vel * (self.time - self.t_upd)[:, None]
+        return np.mod(p, self.geom[ph.G_LX]) if self.periodic else p
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """(n, 3) velocities [m/s]."""
+        return self.vel.copy()
+
+    @property
+    def angular_velocities(self) -> np.ndarray:
+        """(n, 3) angular velocities [rad/s]."""
+        return self.omega.copy()
+
+    @property
+    def stats(self) -> dict:
+        """Cumulative event counts since the engine was built."""
+        return _counter_dict(self.counters)
+
+    @property
+    def logged_events(self) -> np.ndarray:
+        """(m, 4) array of the recorded physical events: time, type, i, j (or wall code)."""
+        return self.event_log[: self._log_len[0]].copy()
+
+    def state(self) -> dict:
+        """Everything needed to rebuild this engine exactly (see :meth:`from_state`)."""
+        return {"positions": self.pos.copy(), "update_times": self.t_upd.copy(),
+                "velocities": self.vel.copy(), "angular_velocities": self.omega.copy(),
+                "time": self.time, "last_collision": self.t_last.copy(),
+                "piston_progress": self.pfrom.copy()}

@@ -1,0 +1,27 @@
+"""Reduced models of compartmentalised granular gases (the paper's Secs. IV-VI and beyond).
+
+Flux functions and their statistics, flux matrices, the iterative (stochastic) model,
+stationary states from the sum functions, numeric continuation and bifurcation diagrams,
+and symbolic analysis with sympy. Takes numpy arrays (``Run.fillings``,
+``Run.transitions``); never imports the simulation engine.
+"""
+
+from . import symbolic
+from .flux import (
+    CallableFlux,
+    FluxFunction,
+    MonotonePiece,
+    PaperFlux,
+    SympyFlux,
+    example_paper_flux,
+    fit_paper_flux,
+)
+from .iterative import IterationResult, iterate
+from .matrices import (
+    FluxMatrixEstimate,
+    estimate_flux_matrix,
+    lattice_flux_matrix,
+    paper_flux_matrix,
+    validate_flux_matrix,
+)
+from .statistics import BinomialTest, FluxStatistics, flux_statistics

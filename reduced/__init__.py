@@ -25,3 +25,13 @@ from .matrices import (
     validate_flux_matrix,
 )
 from .statistics import BinomialTest, FluxStatistics, flux_statistics
+from .continuation import ContinuationOptions, bifurcation_diagram
+from .diagram import BifurcationDiagram, Branch, SpecialPoint
+from .stationary import (
+    StationaryState,
+    conserving_basis,
+    group_states,
+    restricted_jacobian,
+    stationary_flux_vector,
+    stationary_states,
+)

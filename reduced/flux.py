@@ -400,21 +400,23 @@ class SympyFlux(FluxFunction):
 def example_paper_flux() -> PaperFlux:
     """An illustrative flux with the shape of the paper's Fig. 6 (not the paper's numbers).
 
-    The paper gives N_m = 2849 but no values of C1, C2 and p. These were chosen by eye so
-    that F has the shape of Fig. 6: a rise to a maximum, a drop to a near plateau around
-    N_c ~ 800, and a rise again through N_m = 2849; with the flux matrix of Eq. (10) the
-    bifurcation diagram has the structure of Fig. 8 (one cluster, two clusters in
-    diagonal compartments, homogeneous again at large N). Use :func:`fit_paper_flux` on
-    measured <X_n> for real values.
+    The paper gives N_m = 2849 but no values of C1, C2 and p. These (C1 = 0.7, C2 = 0.06,
+    p = 0.4, the paper's s = 3.49e-3) were chosen by eye to give the shape of Fig. 6: a
+    rise to a maximum (n = 431, F = 113.5), a drop to a slowly decreasing near-plateau
+    from about N_c ~ 800 (F(800) = 95.6, F(1500) = 62.9), a minimum at N_m = 2849 where
+    the symmetrisation puts a kink, and a rise beyond it: three monotone pieces, as in the
+    caption of Fig. 6. With Eq. (8) and the fixed gammas, a marked maximum and a rise
+    *before* N_m exclude each other (the second exponential peaks at 1/(0.14 s ln(1/p)),
+    beyond N_m only if the first peaks above N_m/6), so the minimum sits at the kink.
+    With the flux matrix of Eq. (10) the bifurcation diagram has the structure of Fig. 8:
+    homogeneous at small N, one cluster, two clusters (from about 2 N_m), homogeneous
+    again at large N. Use :func:`fit_paper_flux` on measured <X_n> for real values.
 
     Returns
     -------
     PaperFlux
     """
-    return PaperFlux(c1=_EXAMPLE["c1"], c2=_EXAMPLE["c2"], p=_EXAMPLE["p"], capacity=2849.0)
-
-
-_EXAMPLE = {"c1": 0.6, "c2": 0.05, "p": 0.55}
+    return PaperFlux(c1=0.7, c2=0.06, p=0.4, capacity=2849.0)
 
 
 def fit_paper_flux(

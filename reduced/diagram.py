@@ -1,0 +1,242 @@
+"""Bifurcation diagrams: branches of stationary states against N, with their special points."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["BifurcationDiagram", "Branch", "SpecialPoint"]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class Branch:
+    """One continuation branch of stationary states.
+
+    Attributes
+    ----------
+    fillings : numpy.ndarray, (M, K)
+        n_i along the branch [grains].
+    eigenvalues : numpy.ndarray, (M, K - 1), complex
+        Of the restricted Jacobian Q^T J Q [1/period], sorted by decreasing real part.
+    arclength : numpy.ndarray, (M,)
+        Pseudo-arclength in filling space from the branch's first point [grains].
+    origin : int
+        Index in ``BifurcationDiagram.special_points`` of the branch point it was switched
+        from, -1 for the primary (homogeneous) branch.
+    """
+
+    fillings: np.ndarray
+    eigenvalues: np.ndarray
+    arclength: np.ndarray
+    origin: int = -1
+
+    @property
+    def n_total(self) -> np.ndarray:
+        """N = sum n_i at each point [grains]."""
+        return self.fillings.sum(axis=1)
+
+    @property
+    def shares(self) -> np.ndarray:
+        """n_i / N, (M, K)."""
+        return self.fillings / self.n_total[:, None]
+
+    @property
+    def n_unstable(self) -> np.ndarray:
+        """Number of eigenvalues with positive real part at each point."""
+        return np.sum(self.eigenvalues.real > 0, axis=1)
+
+    @property
+    def stable(self) -> np.ndarray:
+        """ODE stability (all real parts < 0) at each point, (M,) bool."""
+        return np.all(self.eigenvalues.real < 0, axis=1)
+
+    @property
+    def stable_map(self) -> np.ndarray:
+        """Stability for the map n -> n + C^T F(n) (all |1 + lambda| < 1), (M,) bool."""
+        return np.all(np.abs(1 + self.eigenvalues) < 1, axis=1)
+
+    def __repr__(self) -> str:
+        n = self.n_total
+        return f"Branch({len(n)} points, N in [{n.min():.6g}, {n.max():.6g}], origin={self.origin})"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class SpecialPoint:
+    """A fold, branch point or Hopf point located by bisection on a branch.
+
+    Attributes
+    ----------
+    kind : str
+        ``"fold"`` (N turns back), ``"branch"`` (real eigenvalues cross 0 while N keeps its
+        direction: branches cross), or ``"hopf"`` (a complex pair crosses the imaginary axis).
+    fillings : numpy.ndarray, (K,)
+        Location [grains].
+    branch : int
+        Index of the branch it was found on.
+    arclength : float
+        Its arclength on that branch [grains].
+    bracket : numpy.ndarray, (2,)
+        Arclengths of the last bisection interval, which contains ``arclength``.
+    bracket_fillings : numpy.ndarray, (2, K)
+        Fillings at the two ends of that interval.
+    multiplicity : int
+        Number of eigenvalues that cross together (1 for a generic point; 2 or 3 at the
+        symmetric states of symmetric compartment systems).
+    smooth : bool
+        False if some n_i sits on a breakpoint of F (a kink: eigenvalues may jump across 0
+        instead of crossing it).
+    eigenvalues : numpy.ndarray, (K - 1,)
+        At the point.
+    """
+
+    kind: str
+    fillings: np.ndarray
+    branch: int
+    arclength: float
+    bracket: np.ndarray
+    bracket_fillings: np.ndarray
+    multiplicity: int
+    smooth: bool
+    eigenvalues: np.ndarray
+
+    @property
+    def n_total(self) -> float:
+        """N where the point sits [grains]."""
+        return float(self.fillings.sum())
+
+    @property
+    def bracket_n_total(self) -> np.ndarray:
+        """N at the two ends of the bisection interval [grains]."""
+        return self.bracket_fillings.sum(axis=1)
+
+    def __repr__(self) -> str:
+        return (
+            f"SpecialPoint({self.kind!r}, N={self.n_total:.6g}, fillings={np.array2string(self.fillings, precision=1)}, "
+            f"multiplicity={self.multiplicity}, smooth={self.smooth})"
+        )
+
+
+_POINT_ARRAYS = ("fillings", "bracket", "bracket_fillings", "eigenvalues")
+_POINT_SCALARS = ("branch", "arclength", "multiplicity", "smooth")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class BifurcationDiagram:
+    """Stationary branches n_i/N against N with stability and special points (Fig. 8).
+
+    Attributes
+    ----------
+    branches : list of Branch
+    special_points : list of SpecialPoint
+    n_range : (float, float)
+        The interval of N that was continued [grains].
+    """
+
+    branches: list
+    special_points: list
+    n_range: tuple[float, float]
+
+    def __repr__(self) -> str:
+        kinds = {}
+        for point in self.special_points:
+            kinds[point.kind] = kinds.get(point.kind, 0) + 1
+        return (
+            f"BifurcationDiagram({len(self.branches)} branches, special points {kinds}, "
+            f"N in [{self.n_range[0]:.6g}, {self.n_range[1]:.6g}])"
+        )
+
+    def states_at(self, n_total: float) -> list[tuple[np.ndarray, bool]]:
+        """Fillings and ODE stability where the branches cross N = ``n_total`` (interpolated).
+
+        Returns
+        -------
+        list of (numpy.ndarray (K,), bool)
+        """
+        found = []
+        for branch in self.branches:
+            n = branch.n_total
+            for k in np.flatnonzero((n[:-1] - n_total) * (n[1:] - n_total) <= 0):
+                if n[k] == n[k + 1]:
+                    continue
+                w = (n_total - n[k]) / (n[k + 1] - n[k])
+                found.append(((1 - w) * branch.fillings[k] + w * branch.fillings[k + 1], bool(branch.stable[k if w < 0.5 else k + 1])))
+        return found
+
+    def save(self, path) -> None:
+        """Write to an ``.npz`` file (no pickled objects)."""
+        data = {"n_range": np.asarray(self.n_range, dtype=float), "n_branches": len(self.branches)}
+        for b, branch in enumerate(self.branches):
+            for name in ("fillings", "eigenvalues", "arclength", "origin"):
+                data[f"branch{b}_{name}"] = np.asarray(getattr(branch, name))
+        data["point_kind"] = np.array([p.kind for p in self.special_points], dtype="U8")
+        for name in _POINT_ARRAYS + _POINT_SCALARS:
+            data[f"point_{name}"] = np.array([getattr(p, name) for p in self.special_points])
+        np.savez(Path(path), **data)
+
+    @classmethod
+    def load(cls, path) -> BifurcationDiagram:
+        """Read a file written by :meth:`save`."""
+        with np.load(Path(path), allow_pickle=False) as data:
+            branches = [
+                Branch(
+                    fillings=data[f"branch{b}_fillings"],
+                    eigenvalues=data[f"branch{b}_eigenvalues"],
+                    arclength=data[f"branch{b}_arclength"],
+                    origin=int(data[f"branch{b}_origin"]),
+                )
+                for b in range(int(data["n_branches"]))
+            ]
+            points = [
+                SpecialPoint(
+                    kind=str(kind),
+                    fillings=data["point_fillings"][k],
+                    branch=int(data["point_branch"][k]),
+                    arclength=float(data["point_arclength"][k]),
+                    bracket=data["point_bracket"][k],
+                    bracket_fillings=data["point_bracket_fillings"][k],
+                    multiplicity=int(data["point_multiplicity"][k]),
+                    smooth=bool(data["point_smooth"][k]),
+                    eigenvalues=data["point_eigenvalues"][k],
+                )
+                for k, kind in enumerate(data["point_kind"])
+            ]
+            return cls(branches=branches, special_points=points, n_range=tuple(data["n_range"].tolist()))
+
+    def plot(self, ax=None, *, compartments=None, show_points: bool = True):
+        """n_i/N against N: stable thick (dark grey), unstable thin (black), as Fig. 8.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+        compartments : sequence of int, optional
+            Compartments to draw (default all).
+        show_points : bool
+            Mark folds (triangles), branch points (circles) and Hopf points (squares).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        import matplotlib.pyplot as plt
+
+        ax = plt.gca() if ax is None else ax
+        for branch in self.branches:
+            n, shares, stable = branch.n_total, branch.shares, branch.stable
+            cuts = np.flatnonzero(stable[1:] != stable[:-1]) + 1
+            for a, b in zip(np.r_[0, cuts], np.r_[cuts, len(n)]):
+                segment = slice(a, min(b + 1, len(n)))  # overlap one point so pieces join
+                style = {"color": "0.35", "lw": 2.5} if stable[a] else {"color": "k", "lw": 0.7}
+                for i in range(shares.shape[1]) if compartments is None else compartments:
+                    ax.plot(n[segment], shares[segment, i], solid_capstyle="butt", **style)
+        if show_points:
+            markers = {"fold": "v", "branch": "o", "hopf": "s"}
+            for point in self.special_points:
+                share = point.fillings / point.n_total
+                ax.plot(np.full(share.size, point.n_total), share, markers.get(point.kind, "x"), ms=4, mfc="none", color="C3")
+        ax.set_xlim(*self.n_range)
+        ax.set_ylim(0, 1)
+        ax.set_xlabel("N [grains]")
+        ax.set_ylabel("$n_i/N$")
+        return ax

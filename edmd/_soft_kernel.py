@@ -1,0 +1,453 @@
+"""The soft-sphere integrator (velocity Verlet, spring-dashpot contacts), compiled with numba.
+
+The paper's Eqs. (1)-(3): a Hooke repulsion ``k_n delta``, a viscous normal damping
+``gamma_n d(delta)/dt`` and a regularised Coulomb tangential force ``-k_t v_t`` bounded by
+``mu F_n``, for grain-grain and grain-wall contacts (walls, partition faces and their end
+edges, pistons: the geometry of :mod:`edmd.physics`, read from the container's kernel array).
+
+Integration scheme (per step of length h)::
+
+    x(t+h)  = x + v h + a h^2 / 2
+    v*      = v + a h                       (predictor, only for the velocity-dependent forces)
+    a(t+h)  = F(x(t+h), v*, w*, t+h) / m
+    v(t+h)  = v + (a + a(t+h)) h / 2        (and the same for the spins)
+
+The predictor is second-order accurate, so the damping and the tangential force see the
+velocity at t+h up to O(h^2) and the scheme keeps the global O(h^2) error of velocity Verlet.
+
+Neighbours: a Verlet list of pairs closer than ``2R + skin``, built from cell lists (cells at
+least ``2R + skin`` wide, covering the largest extent of the container, O(N) per build) and
+rebuilt whenever a grain has moved more than ``skin / 2`` since the last build, so that no
+pair can reach contact unlisted. ``skin = 0`` rebuilds at every step (plain cell lists).
+
+Kernels take arrays and scalars only and write into preallocated outputs.
+"""
+import math
+
+import numpy as np
+
+from . import physics as ph
+from .physics import jit
+
+# indices of the float parameter array
+(S_KN, S_GAMMA, S_KN_WALL, S_GAMMA_WALL, S_KT, S_MU, S_RADIUS, S_MASS, S_INERTIA, S_SKIN,
+ S_SIZE) = range(11)
+# indices of the counters array
+(SC_STEPS, SC_PAIR, SC_WALL, SC_EDGE, SC_PISTON, SC_REBUILDS, SC_SIZE) = range(7)
+# exit status of advance()
+STATUS_OK, STATUS_OVERFLOW = 0, 1
+
+
+# -- cells and the Verlet list -------------------------------------------------------------------
+@jit
+def _cell_coord(x, lo, size, n, periodic):
+    c = int(math.floor((x - lo) / size))
+    if periodic:
+        c = c % n
+    elif c < 0:
+        c = 0
+    elif c >= n:
+        c = n - 1
+    return c
+
+
+@jit
+def _min_image(dx, box, periodic):
+    if periodic:
+        return dx - box * np.rint(dx / box)
+    return dx
+
+
+@jit
+def build_pairs(pos, ncell, cell_size, origin, periodic, box, reach, head, nxt, gcell,
+                pair_i, pair_j):
+    """All pairs (i < j) closer than ``reach`` [m] into ``pair_i``, ``pair_j``.
+
+    Returns the number of pairs, or -1 when the arrays are too small. ``head`` must be all -1
+    on entry and is left all -1 (only the cells in use are touched: O(N)).
+    """
+    n = pos.shape[0]
+    for g in range(n):
+        cx = _cell_coord(pos[g, 0], origin[0], cell_size[0], ncell[0], periodic)
+        cy = _cell_coord(pos[g, 1], origin[1], cell_size[1], ncell[1], periodic)
+        cz = _cell_coord(pos[g, 2], origin[2], cell_size[2], ncell[2], periodic)
+        gcell[g, 0], gcell[g, 1], gcell[g, 2] = cx, cy, cz
+        idx = (cz * ncell[1] + cy) * ncell[0] + cx
+        nxt[g] = head[idx]
+        head[idx] = g
+    # offsets: in a periodic direction with fewer than 3 cells, visit each cell once
+    lo_off = np.empty(3, np.int64)
+    hi_off = np.empty(3, np.int64)
+    for d in range(3):
+        if periodic and ncell[d] == 1:
+            lo_off[d], hi_off[d] = 0, 0
+        elif periodic and ncell[d] == 2:
+            lo_off[d], hi_off[d] = 0, 1
+        else:
+            lo_off[d], hi_off[d] = -1, 1
+    r2 = reach * reach
+    m = 0
+    overflow = False
+    cap = pair_i.shape[0]
+    for g in range(n):
+        for oz in range(lo_off[2], hi_off[2] + 1):
+            cz = gcell[g, 2] + oz
+            if periodic:
+                cz = cz % ncell[2]
+            elif cz < 0 or cz >= ncell[2]:
+                continue
+            for oy in range(lo_off[1], hi_off[1] + 1):
+                cy = gcell[g, 1] + oy
+                if periodic:
+                    cy = cy % ncell[1]
+                elif cy < 0 or cy >= ncell[1]:
+                    continue
+                for ox in range(lo_off[0], hi_off[0] + 1):
+                    cx = gcell[g, 0] + ox
+                    if periodic:
+                        cx = cx % ncell[0]
+                    elif cx < 0 or cx >= ncell[0]:
+                        continue
+                    k = head[(cz * ncell[1] + cy) * ncell[0] + cx]
+                    while k >= 0:
+                        if k > g:
+                            dx = _min_image(pos[k, 0] - pos[g, 0], box, periodic)
+                            dy = _min_image(pos[k, 1] - pos[g, 1], box, periodic)
+                            dz = _min_image(pos[k, 2] - pos[g, 2], box, periodic)
+                            if dx * dx + dy * dy + dz * dz < r2:
+                                if m < cap:
+                                    pair_i[m] = g
+                                    pair_j[m] = k
+                                else:
+                                    overflow = True
+                                m += 1
+                        k = nxt[k]
+    for g in range(n):
+        head[(gcell[g, 2] * ncell[1] + gcell[g, 1]) * ncell[0] + gcell[g, 0]] = -1
+    if overflow:
+        return -1
+    return m
+
+
+# -- contact forces -------------------------------------------------------------------------------
+@jit
+def _tangential(gx, gy, gz, nx, ny, nz, fn, kt, mu):
+    """Tangential force (on the body whose contact point moves with g) and its magnitude law.
+
+    ``F_t = -k_t g_t``, bounded by ``mu max(F_n, 0)`` (an attractive dashpot tail transmits no
+    friction); g_t is the part of g normal to n.
+    """
+    gn = gx * nx + gy * ny + gz * nz
+    tx, ty, tz = gx - gn * nx, gy - gn * ny, gz - gn * nz
+    gt = math.sqrt(tx * tx + ty * ty + tz * tz)
+    if gt == 0.0:
+        return 0.0, 0.0, 0.0
+    cap = mu * max(fn, 0.0)
+    c = kt
+    if kt * gt > cap:
+        c = cap / gt
+    return -c * tx, -c * ty, -c * tz
+
+
+@jit
+def _wall_force(nx, ny, nz, overlap, ux, uy, uz, wx, wy, wz, kn, gam, kt, mu, radius, rot):
+    """Force and torque of a wall touched with ``overlap`` > 0 [m]; n points from grain to wall.
+
+    (ux, uy, uz) is the grain's velocity relative to the wall, (wx, wy, wz) its spin. Returns
+    (F_x, F_y, F_z, T_x, T_y, T_z) [N, N m]. Scalars only (no array arguments in the hot loop).
+    """
+    vn = ux * nx + uy * ny + uz * nz                      # approach speed = d(overlap)/dt
+    fn = kn * overlap + gam * vn
+    fx, fy, fz = -fn * nx, -fn * ny, -fn * nz
+    qx = qy = qz = 0.0
+    if rot:
+        gx = ux + radius * (wy * nz - wz * ny)
+        gy = uy + radius * (wz * nx - wx * nz)
+        gz = uz + radius * (wx * ny - wy * nx)
+        tx, ty, tz = _tangential(gx, gy, gz, nx, ny, nz, fn, kt, mu)
+        fx += tx
+        fy += ty
+        fz += tz
+        qx = radius * (ny * tz - nz * ty)                  # torque R n x F_t
+        qy = radius * (nz * tx - nx * tz)
+        qz = radius * (nx * ty - ny * tx)
+    return fx, fy, fz, qx, qy, qz
+
+
+@jit
+def _partition_distance(u, z, j, spacing, half_h):
+    """Signed offsets (du, dz) from the nearest point of partition j (a face |z| <= half_h)."""
+    du = u - j * spacing
+    if z > half_h:
+        dz = z - half_h
+    elif z < -half_h:
+        dz = z + half_h
+    else:
+        dz = 0.0
+    return du, dz
+
+
+@jit
+def wall_forces(pistons, pos, pos_old, vel, omega, acc, alpha, geom, params, counters, count):
+    """Add the forces of the side walls, the partitions (faces and end edges) and the pistons.
+
+    ``pistons`` holds (z, v_z) of the bottom and top pistons at the force time and their
+    positions at the previous step's time: (z0, v0, z1, v1, z0_old, z1_old).
+    """
+    n = pos.shape[0]
+    radius = params[S_RADIUS]
+    kn, gam = params[S_KN_WALL], params[S_GAMMA_WALL]
+    kt, mu = params[S_KT], params[S_MU]
+    m, inertia = params[S_MASS], params[S_INERTIA]
+    rot = mu > 0.0
+    lx, ly = geom[ph.G_LX], geom[ph.G_LY]
+    half_h = geom[ph.G_HALF_H]
+    kx, ky = int(geom[ph.G_KX]), int(geom[ph.G_KY])
+    r2 = radius * radius
+    sx, sy = lx / kx, ly / ky
+    parts = half_h >= 0.0
+    for i in range(n):
+        x, y, z = pos[i, 0], pos[i, 1], pos[i, 2]
+        # fast exit: most grains touch nothing
+        jx = int(math.floor(x / sx + 0.5))
+        jy = int(math.floor(y / sy + 0.5))
+        near_part = parts and ((0 < jx < kx and abs(x - jx * sx) < radius)
+                               or (0 < jy < ky and abs(y - jy * sy) < radius))
+        if not (near_part or x < radius or lx - x < radius or y < radius or ly - y < radius
+                or z - pistons[0] < radius or pistons[2] - z < radius):
+            continue
+        vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
+        wx, wy, wz = omega[i, 0], omega[i, 1], omega[i, 2]
+        fx = fy = fz = qx = qy = qz = 0.0
+        # up to 8 features: 4 side walls, 2 partitions, 2 pistons
+        for f in range(8):
+            nx = ny = nz = 0.0
+            overlap = -1.0
+            wall_vz = 0.0
+            started = False
+            kind = SC_WALL
+            if f == 0:
+                overlap = radius - x
+                nx = -1.0
+                started = pos_old[i, 0] >= radius
+            elif f == 1:
+                overlap = radius - (lx - x)
+                nx = 1.0
+                started = lx - pos_old[i, 0] >= radius
+            elif f == 2:
+                overlap = radius - y
+                ny = -1.0
+                started = pos_old[i, 1] >= radius
+            elif f == 3:
+                overlap = radius - (ly - y)
+                ny = 1.0
+                started = ly - pos_old[i, 1] >= radius
+            elif f <= 5:
+                # partitions: the closed face segments |z| <= h/2 of x = j sx and y = j sy
+                if not near_part:
+                    continue
+                axis = f - 4
+                kk = kx if axis == 0 else ky
+                spacing = sx if axis == 0 else sy
+                u = x if axis == 0 else y
+                j = jx if axis == 0 else jy
+                if j <= 0 or j >= kk:
+                    continue
+                du, dz = _partition_distance(u, z, j, spacing, half_h)
+                d2 = du * du + dz * dz
+                if d2 >= r2 or d2 == 0.0:
+                    continue
+                d = math.sqrt(d2)
+                overlap = radius - d
+                if axis == 0:
+                    nx = -du / d
+                else:
+                    ny = -du / d
+                nz = -dz / d
+                if dz != 0.0:
+                    kind = SC_EDGE
+                if count:
+                    du0, dz0 = _partition_distance(pos_old[i, axis], pos_old[i, 2], j, spacing,
+                                                   half_h)
+                    started = du0 * du0 + dz0 * dz0 >= r2
+            elif f == 6:
+                overlap = radius - (z - pistons[0])
+                nz = -1.0
+                wall_vz = pistons[1]
+                kind = SC_PISTON
+                started = pos_old[i, 2] - pistons[4] >= radius
+            else:
+                overlap = radius - (pistons[2] - z)
+                nz = 1.0
+                wall_vz = pistons[3]
+                kind = SC_PISTON
+                started = pistons[5] - pos_old[i, 2] >= radius
+            if overlap <= 0.0:
+                continue
+            ax, ay, az, bx, by, bz = _wall_force(nx, ny, nz, overlap, vx, vy, vz - wall_vz,
+                                                 wx, wy, wz, kn, gam, kt, mu, radius, rot)
+            fx += ax
+            fy += ay
+            fz += az
+            qx += bx
+            qy += by
+            qz += bz
+            if count and started:
+                counters[kind] += 1
+        acc[i, 0] += fx / m
+        acc[i, 1] += fy / m
+        acc[i, 2] += fz / m
+        if rot:
+            alpha[i, 0] += qx / inertia
+            alpha[i, 1] += qy / inertia
+            alpha[i, 2] += qz / inertia
+
+
+@jit
+def forces(t, t_old, pos, pos_old, vel, omega, acc, alpha, geom, params, periodic, pair_i,
+           pair_j, n_pairs, counters, count):
+    """Accelerations ``acc`` and angular accelerations ``alpha`` at time t [s].
+
+    ``vel``, ``omega`` are the (predicted) velocities at t. With ``count``, contacts that have
+    begun since the positions ``pos_old`` at ``t_old`` are counted.
+    """
+    n = pos.shape[0]
+    kn, gam = params[S_KN], params[S_GAMMA]
+    kt, mu = params[S_KT], params[S_MU]
+    m, inertia, radius = params[S_MASS], params[S_INERTIA], params[S_RADIUS]
+    rot = mu > 0.0
+    sigma = 2.0 * radius
+    s2 = sigma * sigma
+    box = geom[ph.G_LX]
+    for i in range(n):
+        acc[i, 0] = acc[i, 1] = acc[i, 2] = 0.0
+        alpha[i, 0] = alpha[i, 1] = alpha[i, 2] = 0.0
+    for p in range(n_pairs):
+        i, j = pair_i[p], pair_j[p]
+        dx = _min_image(pos[j, 0] - pos[i, 0], box, periodic)
+        dy = _min_image(pos[j, 1] - pos[i, 1], box, periodic)
+        dz = _min_image(pos[j, 2] - pos[i, 2], box, periodic)
+        r2 = dx * dx + dy * dy + dz * dz
+        if r2 >= s2:
+            continue
+        r = math.sqrt(r2)
+        nx, ny, nz = dx / r, dy / r, dz / r              # from i to j
+        delta = sigma - r
+        rvx = vel[i, 0] - vel[j, 0]
+        rvy = vel[i, 1] - vel[j, 1]
+        rvz = vel[i, 2] - vel[j, 2]
+        vn = rvx * nx + rvy * ny + rvz * nz               # approach speed = d(delta)/dt
+        fn = kn * delta + gam * vn
+        fx, fy, fz = -fn * nx, -fn * ny, -fn * nz         # force on i
+        if rot:
+            wx = omega[i, 0] + omega[j, 0]
+            wy = omega[i, 1] + omega[j, 1]
+            wz = omega[i, 2] + omega[j, 2]
+            gx = rvx + radius * (wy * nz - wz * ny)
+            gy = rvy + radius * (wz * nx - wx * nz)
+            gz = rvz + radius * (wx * ny - wy * nx)
+            tx, ty, tz = _tangential(gx, gy, gz, nx, ny, nz, fn, kt, mu)
+            fx += tx
+            fy += ty
+            fz += tz
+            # both grains get the torque R n x F_t(on i)
+            ax = radius * (ny * tz - nz * ty) / inertia
+            ay = radius * (nz * tx - nx * tz) / inertia
+            az = radius * (nx * ty - ny * tx) / inertia
+            alpha[i, 0] += ax
+            alpha[i, 1] += ay
+            alpha[i, 2] += az
+            alpha[j, 0] += ax
+            alpha[j, 1] += ay
+            alpha[j, 2] += az
+        acc[i, 0] += fx / m
+        acc[i, 1] += fy / m
+        acc[i, 2] += fz / m
+        acc[j, 0] -= fx / m
+        acc[j, 1] -= fy / m
+        acc[j, 2] -= fz / m
+        if count:
+            ox = _min_image(pos_old[j, 0] - pos_old[i, 0], box, periodic)
+            oy = _min_image(pos_old[j, 1] - pos_old[i, 1], box, periodic)
+            oz = _min_image(pos_old[j, 2] - pos_old[i, 2], box, periodic)
+            if ox * ox + oy * oy + oz * oz >= s2:
+                counters[SC_PAIR] += 1
+    if geom[ph.G_KIND] == ph.KIND_CELL:
+        pistons = np.empty(6)
+        pistons[0], pistons[1] = ph.piston_state(t, 0, geom)
+        pistons[2], pistons[3] = ph.piston_state(t, 1, geom)
+        pistons[4] = ph.piston_state(t_old, 0, geom)[0]
+        pistons[5] = ph.piston_state(t_old, 1, geom)[0]
+        wall_forces(pistons, pos, pos_old, vel, omega, acc, alpha, geom, params, counters,
+                    count)
+
+
+# -- the integrator -------------------------------------------------------------------------------
+@jit
+def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, alpha_new,
+            pos_old, vpred, wpred, pos_build, geom, params, ncell, cell_size, origin, periodic,
+            head, nxt, gcell, pair_i, pair_j, n_pairs, counters):
+    """Velocity-Verlet steps s_begin..s_end-1 of length h [s]; step s ends at t_start + (s+1) h.
+
+    ``n_pairs[0]`` is the current length of the Verlet list (-1: rebuild at the next step).
+    Returns (status, next step): STATUS_OVERFLOW when the pair arrays are too small (grow them
+    and call again from the returned step, which has not been taken).
+    """
+    n = pos.shape[0]
+    radius = params[S_RADIUS]
+    skin = params[S_SKIN]
+    reach = 2.0 * radius + skin
+    lim2 = 0.25 * skin * skin
+    rot = params[S_MU] > 0.0
+    box = geom[ph.G_LX]
+    hh = 0.5 * h * h
+    for s in range(s_begin, s_end):
+        t_old = t_start + s * h
+        t = t_start + (s + 1) * h
+        rebuild = n_pairs[0] < 0
+        for i in range(n):
+            for d in range(3):
+                x = pos[i, d]
+                pos_old[i, d] = x
+                x += vel[i, d] * h + acc[i, d] * hh
+                if periodic:
+                    if x >= box:
+                        x -= box
+                    elif x < 0.0:
+                        x += box
+                pos[i, d] = x
+                vpred[i, d] = vel[i, d] + acc[i, d] * h
+                if rot:
+                    wpred[i, d] = omega[i, d] + alpha[i, d] * h
+            if not rebuild:
+                ex = _min_image(pos[i, 0] - pos_build[i, 0], box, periodic)
+                ey = _min_image(pos[i, 1] - pos_build[i, 1], box, periodic)
+                ez = _min_image(pos[i, 2] - pos_build[i, 2], box, periodic)
+                if ex * ex + ey * ey + ez * ez >= lim2:
+                    rebuild = True
+        if rebuild:
+            m = build_pairs(pos, ncell, cell_size, origin, periodic, box, reach, head, nxt,
+                            gcell, pair_i, pair_j)
+            if m < 0:
+                # undo this step's drift and report
+                for i in range(n):
+                    for d in range(3):
+                        pos[i, d] = pos_old[i, d]
+                n_pairs[0] = -1
+                return STATUS_OVERFLOW, s
+            n_pairs[0] = m
+            counters[SC_REBUILDS] += 1
+            for i in range(n):
+                for d in range(3):
+                    pos_build[i, d] = pos[i, d]
+        forces(t, t_old, pos, pos_old, vpred, wpred, acc_new, alpha_new, geom, params,
+               periodic, pair_i, pair_j, n_pairs[0], counters, True)
+        for i in range(n):
+            for d in range(3):
+                vel[i, d] += 0.5 * h * (acc[i, d] + acc_new[i, d])
+                acc[i, d] = acc_new[i, d]
+                if rot:
+                    omega[i, d] += 0.5 * h * (alpha[i, d] + alpha_new[i, d])
+                    alpha[i, d] = alpha_new[i, d]
+        counters[SC_STEPS] += 1
+    return STATUS_OK, s_end

@@ -1,0 +1,338 @@
+"""The soft-sphere reference engine: the paper's spring-dashpot model behind the engine protocol.
+
+The same containers (:mod:`edmd.geometry`, read through their ``kernel_array``), the same piston
+motion (:func:`edmd.physics.piston_state`) and the same sampling (:meth:`edmd.Simulation.run`)
+as the event-driven engine; only the contact model differs:
+
+.. math::
+    F_n = k_n \\delta + \\gamma_n \\dot\\delta \\quad\\text{(Eqs. 1-2)},\\qquad
+    F_t = -\\min(k_t, \\mu \\max(F_n, 0) / |v_t|)\\, v_t \\quad\\text{(Eq. 3)}
+
+with k_n and gamma_n from :class:`edmd.SoftContact` (largest overlap R/100 at the container's
+impact speed, exact restitution eps in a head-on collision).
+
+Decisions (the paper leaves them open):
+
+- Walls, partition faces and edges and pistons are infinitely massive. They use the same
+  stiffness k_n as a grain pair (the paper has one k_n) and the damping that restitutes exactly
+  the wall restitution with effective mass m: ``SoftContact.from_grains(grains, v,
+  restitution=eps_wall, effective_mass=m)``. A wall contact lasts sqrt(2) times longer than a
+  pair contact and its largest overlap at a given impact speed is sqrt(2) times larger.
+- The normal force is not clipped at zero: the linear dashpot then restitutes exactly eps
+  (clipping its attractive tail would raise the restitution). An attractive normal force
+  transmits no friction (the bound is ``mu max(F_n, 0)``).
+- A wall contact is the contact with the nearest point of a wall feature: side wall planes,
+  partitions as closed face segments ``|z| <= h/2`` (so that their end edges are part of the
+  same feature and the normal turns continuously from the face to the edge), pistons.
+- The tangential law has no spring: in a sticking contact the tangential velocity of the
+  contact points relaxes exponentially, ``g_t(t) = g_t(0) exp(-k_t (1 + 1/q) t / m_eff)``
+  (q = 2/5), so the largest tangential restitution is
+  ``beta0 = -exp(-(1 + 1/q) k_t t_contact / m_eff)`` in (-1, 0): it reaches 0 only for an
+  infinite k_t and is never positive. While the bound holds throughout (sliding), the outcome
+  is Walton's sliding branch. The default k_t makes the sticking relaxation time a tenth of the
+  pair contact duration (beta0 = -exp(-10), practically 0, for pairs and walls alike).
+- Contacts are counted when they begin (overlap from <= 0 to > 0 between two steps), so that
+  the counts compare with the hard engine's collisions.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _soft_kernel as k
+from . import physics as ph
+from .params import INERTIA_FACTOR, SoftContact
+
+#: Default number of time steps per (pair) contact duration.
+STEPS_PER_CONTACT = 50
+#: Default sticking relaxation time of the tangential force, in pair contact durations.
+TANGENTIAL_RELAXATION = 0.1
+#: Default Verlet-list skin, in grain radii.
+SKIN = 0.2
+
+
+def sticking_tangential_restitution(tangential_stiffness, effective_mass, contact_duration):
+    """Largest tangential restitution beta0 of the no-spring law ``F_t = -k_t v_t``.
+
+    .. math:: \\beta_0 = -\\exp\\left(-(1 + 1/q)\\, k_t t_c / m_{eff}\\right),\\quad q = 2/5
+
+    Parameters
+    ----------
+    tangential_stiffness : float [kg/s]
+        k_t.
+    effective_mass : float [kg]
+        m/2 for a pair of grains, m for a grain against a wall.
+    contact_duration : float [s]
+        Duration of the contact.
+    """
+    q = INERTIA_FACTOR
+    return -math.exp(-(1.0 + 1.0 / q) * tangential_stiffness * contact_duration / effective_mass)
+
+
+def tangential_stiffness_for(beta0, effective_mass, contact_duration):
+    """k_t [kg/s] whose sticking limit is the tangential restitution ``beta0`` in (-1, 0)."""
+    if not -1.0 < beta0 < 0.0:
+        raise ValueError(f"beta0={beta0!r} is out of range: a soft contact without a tangential "
+                         "spring reaches only beta0 in (-1, 0)")
+    q = INERTIA_FACTOR
+    return -math.log(-beta0) * effective_mass / ((1.0 + 1.0 / q) * contact_duration)
+
+
+def _counter_dict(c: np.ndarray) -> dict:
+    return {"events": int(c[k.SC_STEPS]), "collisions": int(c[k.SC_PAIR]),
+            "wall_collisions": int(c[k.SC_WALL] + c[k.SC_EDGE]),
+            "edge_collisions": int(c[k.SC_EDGE]), "piston_collisions": int(c[k.SC_PISTON]),
+            "tc_collisions": 0, "cell_crossings": 0, "stale_events": 0, "horizon_events": 0}
+
+
+class SoftEngine:
+    """Soft spheres (linear spring-dashpot, regularised Coulomb friction), velocity Verlet.
+
+    Parameters
+    ----------
+    container : SpaceGrainsCell or PeriodicBox
+        The geometry (shared with the event-driven engine).
+    grains : Grains
+        Grain parameters; ``restitution``, ``effective_wall_restitution``, ``friction``,
+        ``radius`` and ``density`` are used (``tangential_restitution`` and ``tc`` are
+        hard-sphere parameters and are ignored: see :func:`tangential_stiffness_for`).
+    positions, velocities, angular_velocities : (n, 3) arrays [m, m/s, rad/s]
+        State at ``time`` [s].
+    time : float [s]
+        Start time.
+    dt : float or None [s]
+        Largest time step; ``None`` takes the pair contact duration / ``steps_per_contact``.
+        :meth:`advance` shortens the steps slightly so that the clock lands on its target.
+    steps_per_contact : int
+        Time steps per pair contact duration when ``dt`` is None (default 50).
+    tangential_stiffness : float or None [kg/s]
+        k_t of Eq. (3); ``None`` makes the sticking relaxation time
+        ``q m_eff / ((1 + q) k_t)`` a tenth of the pair contact duration.
+    skin : float or None [m]
+        Verlet-list skin (default 0.2 R); 0 rebuilds the neighbour list at every step.
+    accelerations, angular_accelerations : (n, 3) arrays, optional
+        Accelerations at ``time`` from :meth:`state`, to resume a run bit for bit.
+
+    Examples
+    --------
+    >>> import edmd
+    >>> sim = edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains(n_grains=20), seed=1,
+    ...                       engine="soft")
+    >>> round(sim.engine.stiffness)          # N/m, the SPEC's "about 1.0e4"
+    10251
+    >>> run = sim.run(0)
+    """
+
+    name = "soft"
+
+    def __init__(self, container, grains, positions, velocities, angular_velocities=None,
+                 time=0.0, dt=None, steps_per_contact=STEPS_PER_CONTACT,
+                 tangential_stiffness=None, skin=None, accelerations=None,
+                 angular_accelerations=None):
+        n = grains.n_grains
+        self.container, self.grains = container, grains
+        self.geom = container.kernel_array()
+        v = container.impact_speed
+        self.pair_contact = SoftContact.from_grains(grains, v)
+        self.wall_contact = SoftContact.from_grains(
+            grains, v, restitution=grains.effective_wall_restitution, effective_mass=grains.mass)
+        if not (isinstance(steps_per_contact, (int, np.integer)) and steps_per_contact >= 4):
+            raise ValueError(f"steps_per_contact={steps_per_contact!r} must be an integer >= 4")
+        t_c = self.pair_contact.contact_duration
+        if dt is None:
+            dt = t_c / steps_per_contact
+        if not (math.isfinite(dt) and 0 < dt <= t_c / 4):
+            raise ValueError(f"dt={dt!r} is out of range: dt must be in (0, t_contact/4] = "
+                             f"(0, {t_c / 4:g}] [s]")
+        self._dt = float(dt)
+        if tangential_stiffness is None:
+            q = INERTIA_FACTOR
+            tangential_stiffness = (q / (1 + q) * self.pair_contact.effective_mass
+                                    / (TANGENTIAL_RELAXATION * t_c))
+        if not (math.isfinite(tangential_stiffness) and tangential_stiffness >= 0):
+            raise ValueError(f"tangential_stiffness={tangential_stiffness!r} must be >= 0 [kg/s]")
+        if skin is None:
+            skin = SKIN * grains.radius
+        if not (math.isfinite(skin) and skin >= 0):
+            raise ValueError(f"skin={skin!r} must be >= 0 [m]")
+        p = np.zeros(k.S_SIZE)
+        p[k.S_KN] = self.pair_contact.stiffness
+        p[k.S_GAMMA] = self.pair_contact.damping
+        p[k.S_KN_WALL] = self.wall_contact.stiffness
+        p[k.S_GAMMA_WALL] = self.wall_contact.damping
+        p[k.S_KT] = tangential_stiffness
+        p[k.S_MU] = grains.friction
+        p[k.S_RADIUS] = grains.radius
+        p[k.S_MASS] = grains.mass
+        p[k.S_INERTIA] = INERTIA_FACTOR * grains.mass * grains.radius**2
+        p[k.S_SKIN] = skin
+        self.params = p
+        self.periodic = self.geom[ph.G_KIND] == ph.KIND_BOX
+        self.pos = np.array(positions, dtype=np.float64).reshape(n, 3)
+        if self.periodic:
+            self.pos = np.mod(self.pos, self.geom[ph.G_LX])
+        self.vel = np.array(velocities, dtype=np.float64).reshape(n, 3)
+        self.omega = (np.zeros((n, 3)) if angular_velocities is None
+                      else np.array(angular_velocities, dtype=np.float64).reshape(n, 3))
+        self.time = float(time)
+        self.counters = np.zeros(k.SC_SIZE, np.int64)
+        self._setup_cells()
+        self.acc = np.zeros((n, 3))
+        self.alpha = np.zeros((n, 3))
+        self._acc_new = np.zeros((n, 3))
+        self._alpha_new = np.zeros((n, 3))
+        self._pos_old = self.pos.copy()
+        self._vpred = np.zeros((n, 3))
+        self._wpred = np.zeros((n, 3))
+        self._pos_build = self.pos.copy()
+        self._n_pairs = np.array([-1], np.int64)
+        self._build()
+        k.forces(self.time, self.time, self.pos, self.pos, self.vel, self.omega, self.acc,
+                 self.alpha, self.geom, self.params, self.periodic, self._pair_i, self._pair_j,
+                 int(self._n_pairs[0]), self.counters, False)
+        if accelerations is not None:
+            self.acc[:] = np.asarray(accelerations, dtype=np.float64).reshape(n, 3)
+        if angular_accelerations is not None:
+            self.alpha[:] = np.asarray(angular_accelerations, dtype=np.float64).reshape(n, 3)
+
+    def _setup_cells(self):
+        g, n = self.geom, self.pos.shape[0]
+        reach = 2 * self.grains.radius + self.params[k.S_SKIN]
+        lo = np.array([0.0, 0.0, g[ph.G_ZMIN]])
+        ext = np.array([g[ph.G_LX], g[ph.G_LY], g[ph.G_ZMAX] - g[ph.G_ZMIN]])
+        self.ncell = np.maximum(np.floor(ext / reach).astype(np.int64), 1)
+        self.cell_size = ext / self.ncell
+        self.origin = lo
+        self._head = np.full(int(np.prod(self.ncell)), -1, np.int64)
+        self._nxt = np.empty(n, np.int64)
+        self._gcell = np.empty((n, 3), np.int64)
+        cap = max(64, 4 * n)
+        self._pair_i = np.empty(cap, np.int64)
+        self._pair_j = np.empty(cap, np.int64)
+
+    def _grow(self):
+        cap = 2 * self._pair_i.shape[0]
+        self._pair_i = np.empty(cap, np.int64)
+        self._pair_j = np.empty(cap, np.int64)
+
+    def _build(self):
+        while True:
+            m = k.build_pairs(self.pos, self.ncell, self.cell_size, self.origin, self.periodic,
+                              self.geom[ph.G_LX], 2 * self.grains.radius + self.params[k.S_SKIN],
+                              self._head, self._nxt, self._gcell, self._pair_i, self._pair_j)
+            if m >= 0:
+                break
+            self._grow()
+        self._n_pairs[0] = m
+        self._pos_build[:] = self.pos
+
+    # -- derived parameters -------------------------------------------------------------------
+    @property
+    def stiffness(self) -> float:
+        """Normal stiffness k_n [N/m] (pairs and walls)."""
+        return self.pair_contact.stiffness
+
+    @property
+    def damping(self) -> float:
+        """Normal damping gamma_n [kg/s] of a grain pair."""
+        return self.pair_contact.damping
+
+    @property
+    def wall_damping(self) -> float:
+        """Normal damping [kg/s] of a grain-wall contact (effective mass m)."""
+        return self.wall_contact.damping
+
+    @property
+    def tangential_stiffness(self) -> float:
+        """k_t [kg/s] of the tangential force -k_t v_t (Eq. 3)."""
+        return float(self.params[k.S_KT])
+
+    @property
+    def contact_duration(self) -> float:
+        """Duration of a binary grain contact [s]."""
+        return self.pair_contact.contact_duration
+
+    @property
+    def wall_contact_duration(self) -> float:
+        """Duration of a grain-wall contact [s]."""
+        return self.wall_contact.contact_duration
+
+    @property
+    def time_step(self) -> float:
+        """Largest time step [s]."""
+        return self._dt
+
+    @property
+    def sticking_restitution(self) -> tuple[float, float]:
+        """Largest tangential restitution beta0 of (pair, wall) contacts: the hard model's mapping."""
+        kt = self.tangential_stiffness
+        return (sticking_tangential_restitution(kt, self.pair_contact.effective_mass,
+                                                self.contact_duration),
+                sticking_tangential_restitution(kt, self.grains.mass, self.wall_contact_duration))
+
+    def metadata(self) -> dict:
+        """The derived parameters as plain values (SI units)."""
+        b_pair, b_wall = self.sticking_restitution
+        return {"soft.stiffness": self.stiffness, "soft.damping": self.damping,
+                "soft.wall_damping": self.wall_damping,
+                "soft.tangential_stiffness": self.tangential_stiffness,
+                "soft.contact_duration": self.contact_duration,
+                "soft.wall_contact_duration": self.wall_contact_duration,
+                "soft.time_step": self.time_step, "soft.skin": float(self.params[k.S_SKIN]),
+                "soft.beta0_pair": b_pair, "soft.beta0_wall": b_wall}
+
+    # -- running ------------------------------------------------------------------------------
+    def advance(self, t_end: float) -> None:
+        """Integrate up to ``t_end`` [s] with equal steps of at most :attr:`time_step`."""
+        span = float(t_end) - self.time
+        if span < 0:
+            raise ValueError(f"t_end={t_end!r} is before the engine's time {self.time!r} s")
+        if span == 0:
+            return
+        n_steps = max(1, math.ceil(span / self._dt * (1 - 1e-12)))
+        h = span / n_steps
+        s = 0
+        while s < n_steps:
+            status, s = k.advance(self.time, h, s, n_steps, self.pos, self.vel, self.omega,
+                                  self.acc, self.alpha, self._acc_new, self._alpha_new,
+                                  self._pos_old, self._vpred, self._wpred, self._pos_build,
+                                  self.geom, self.params, self.ncell, self.cell_size,
+                                  self.origin, self.periodic, self._head, self._nxt,
+                                  self._gcell, self._pair_i, self._pair_j, self._n_pairs,
+                                  self.counters)
+            if status == k.STATUS_OVERFLOW:
+                self._grow()
+        self.time = float(t_end)
+
+    # -- state at self.time -------------------------------------------------------------------
+    @property
+    def positions(self) -> np.ndarray:
+        """(n, 3) positions at :attr:`time` [m] (folded into the box if periodic)."""
+        return self.pos.copy()
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """(n, 3) velocities [m/s]."""
+        return self.vel.copy()
+
+    @property
+    def angular_velocities(self) -> np.ndarray:
+        """(n, 3) angular velocities [rad/s]."""
+        return self.omega.copy()
+
+    @property
+    def stats(self) -> dict:
+        """Cumulative counts since the engine was built (events = time steps)."""
+        return _counter_dict(self.counters)
+
+    @property
+    def neighbour_rebuilds(self) -> int:
+        """Number of Verlet-list rebuilds so far."""
+        return int(self.counters[k.SC_REBUILDS])
+
+    def state(self) -> dict:
+        """Everything needed to rebuild this engine exactly (keyword arguments of the class)."""
+        return {"positions": self.pos.copy(), "velocities": self.vel.copy(),
+                "angular_velocities": self.omega.copy(), "time": self.time,
+                "accelerations": self.acc.copy(), "angular_accelerations": self.alpha.copy()}

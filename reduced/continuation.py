@@ -147,6 +147,7 @@ class _Continuation:
         self.branches: list[Branch] = []
         self.points: list[SpecialPoint] = []
         self.branch_points: list[_BranchPoint] = []
+        self.symmetries = _automorphisms(C) if self.K <= options.max_subset_size else [np.arange(self.K)]
 
     # -- the system ---------------------------------------------------------------------
     def g(self, x):
@@ -228,16 +229,16 @@ class _Continuation:
         x = found[0] if found is not None else 0.5 * (p_lo.x + p_hi.x)
         eig = self.eigenvalues(x)
         smooth = not self.on_kink(x)
-        scale = max(np.abs(a.eigenvalues).max(), np.abs(b.eigenvalues).max(), 1e-12)
-        near_zero = int(np.sum(np.abs(eig) < 1e-5 * scale))
+        jump = abs(b.n_unstable - a.n_unstable)
+        scale = max(np.abs(a.eigenvalues).max(), np.abs(b.eigenvalues).max(), 1e-300)
+        near_zero = int(np.sum(np.abs(eig) < 1e-4 * scale))
         if fold:
             kind, multiplicity = "fold", 1
-        elif near_zero:
-            kind, multiplicity = "branch", max(near_zero, abs(b.n_unstable - a.n_unstable))
-        elif smooth and np.any((np.abs(eig.real) < 1e-5 * scale) & (np.abs(eig.imag) > 1e-5 * scale)):
+        elif smooth and not near_zero and np.any(np.abs(eig.imag) > 1e-4 * scale):
             kind, multiplicity = "hopf", 2
-        else:  # eigenvalues jumped across 0 at a kink of F
-            kind, multiplicity, smooth = "branch", max(1, abs(b.n_unstable - a.n_unstable)), False
+        else:  # real eigenvalues cross 0 (smooth) or jump across it (at a kink of F)
+            kind, multiplicity = "branch", max(near_zero if smooth else 0, jump, 1)
+        converged = hi - lo <= self.options.bisection_tol * self.width
         point = SpecialPoint(
             kind=kind,
             fillings=x,
@@ -249,18 +250,25 @@ class _Continuation:
             smooth=smooth,
             eigenvalues=eig,
         )
-        return point, p_lo.tangent
+        return point, p_lo.tangent, converged
 
-    def register(self, point: SpecialPoint, tangent_in: np.ndarray, tangent_out: np.ndarray) -> None:
+    def find_branch_point(self, x, tol):
+        for known in self.branch_points:
+            if np.linalg.norm(known.x - x) < tol:
+                return known
+        return None
+
+    def register(self, point: SpecialPoint, tangent_in, tangent_out, converged: bool) -> None:
         """Record a special point; a branch point already known only gains explored directions."""
         if point.kind != "branch":
             self.points.append(point)
             return
-        tol = 1e-6 * self.width
-        for known in self.branch_points:
-            if np.linalg.norm(known.x - point.fillings) < tol:
+        spread = np.linalg.norm(point.bracket_fillings[1] - point.bracket_fillings[0])
+        known = self.find_branch_point(point.fillings, max(1e-5 * self.width, 10 * spread if not converged else spread))
+        if known is not None:
+            if known.explored is not None:
                 known.explored.extend([-tangent_in, tangent_out])
-                return
+            return
         self.points.append(point)
         self.branch_points.append(
             _BranchPoint(
@@ -269,19 +277,54 @@ class _Continuation:
                 tangent=tangent_in,
                 multiplicity=point.multiplicity,
                 smooth=point.smooth,
-                explored=[-tangent_in, tangent_out],
+                explored=[-tangent_in, tangent_out] if converged else None,  # None: not switched from
             )
         )
 
+    def commit(self, points, arclength, events, origin: _BranchPoint | None) -> None:
+        """Store a branch, its special points, and their images under the symmetries of C."""
+        fillings = np.array([p.x for p in points])
+        eigenvalues = np.array([p.eigenvalues for p in points])
+        probe = [0, len(points) // 2, -1]
+        tol = 1e-6 * self.width
+        seen: list[np.ndarray] = []
+        for perm in self.symmetries:
+            image = fillings[:, perm]
+            if any(np.abs(image[probe] - other[probe]).max() < tol for other in seen):
+                continue
+            seen.append(image)
+            origin_index = -1
+            if origin is not None:
+                origin_image = self.find_branch_point(origin.x[perm], tol)
+                origin_index = origin_image.index if origin_image is not None else origin.index
+                if origin_image is not None and origin_image.explored is not None:
+                    origin_image.explored.append(points[0].tangent[perm])
+            index = len(self.branches)
+            self.branches.append(Branch(fillings=image, eigenvalues=eigenvalues, arclength=np.asarray(arclength), origin=origin_index))
+            for point, tangent_in, tangent_out, converged in events:
+                moved = SpecialPoint(
+                    kind=point.kind,
+                    fillings=point.fillings[perm],
+                    branch=index,
+                    arclength=point.arclength,
+                    bracket=point.bracket,
+                    bracket_fillings=point.bracket_fillings[:, perm],
+                    multiplicity=point.multiplicity,
+                    smooth=point.smooth,
+                    eigenvalues=point.eigenvalues,
+                )
+                self.register(moved, tangent_in[perm], tangent_out[perm], converged)
+
     # -- one branch ---------------------------------------------------------------------
-    def follow(self, start: _Point, origin: int, prefix: list[_Point] = ()) -> None:
-        """Continue from ``start`` along its tangent until the range or the domain ends."""
+    def follow(self, start: _Point, prefix: list[_Point] = ()):
+        """Continue from ``start`` along its tangent until the range or the domain ends.
+
+        Returns the points, their arclengths and the located events.
+        """
         opts = self.options
-        branch_index = len(self.branches)
         points = [*prefix, start]
-        arclength = [0.0] * len(prefix) + [0.0]
-        if prefix:
-            arclength[-1] = float(np.linalg.norm(start.x - prefix[-1].x))
+        arclength = [0.0] * len(prefix) + [float(np.linalg.norm(start.x - prefix[-1].x)) if prefix else 0.0]
+        events = []
         step = opts.initial_step * self.width
         current = start
         n_lo, n_hi = self.n_range
@@ -304,8 +347,8 @@ class _Continuation:
                 continue
             if (current.dn_total * new.dn_total < 0 or current.det_sign != new.det_sign
                     or current.n_unstable != new.n_unstable):
-                point, tangent_in = self.locate(current, new, step, arclength[-1], branch_index)
-                self.register(point, tangent_in, new.tangent)
+                point, tangent_in, converged = self.locate(current, new, step, arclength[-1], -1)
+                events.append((point, tangent_in, new.tangent, converged))
             points.append(new)
             arclength.append(arclength[-1] + step)
             current = new
@@ -316,26 +359,18 @@ class _Continuation:
                 break  # closed loop
             if iterations <= 3:
                 step = min(1.6 * step, opts.max_step * self.width)
-        self.branches.append(
-            Branch(
-                fillings=np.array([p.x for p in points]),
-                eigenvalues=np.array([p.eigenvalues for p in points]),
-                arclength=np.array(arclength),
-                origin=origin,
-            )
-        )
+        return points, arclength, events
 
     # -- branch switching ---------------------------------------------------------------
     def directions(self, bp: _BranchPoint) -> list[np.ndarray]:
         """Unit directions to switch along at a branch point (orthogonal to its tangent)."""
         t = bp.tangent
-        if bp.smooth:
-            basis = self.null_vectors(bp.x, bp.multiplicity + 1)
-        else:  # a kink: no null space, try the whole conserving subspace
-            basis = self.Q
+        basis = self.null_vectors(bp.x, bp.multiplicity + 1) if bp.smooth else self.Q
         basis = basis - np.outer(t, t @ basis)
         u, s, _ = np.linalg.svd(basis, full_matrices=False)
-        basis = u[:, s > 1e-8 * s.max()][:, : max(bp.multiplicity, 1) if bp.smooth else None]
+        basis = u[:, s > 1e-8 * s.max()]
+        if bp.smooth:
+            basis = basis[:, : bp.multiplicity]
         candidates = list(basis.T)
         if basis.shape[1] > 1:
             candidates += [(a + sign * b) / np.sqrt(2) for a, b in itertools.combinations(basis.T, 2) for sign in (1, -1)]
@@ -357,7 +392,7 @@ class _Continuation:
     def switch(self, bp: _BranchPoint) -> None:
         """Seek and follow every new branch through a branch point."""
         offset = self.options.switch_offset * self.width
-        start_eig = self.eigenvalues(bp.x)
+        head_eigenvalues = self.eigenvalues(bp.x)
         for d in self.directions(bp):
             for sign in (1.0, -1.0):
                 if len(self.branches) >= self.options.max_branches:
@@ -372,12 +407,11 @@ class _Continuation:
                 u = r / distance
                 if any(u @ e > 0.98 for e in bp.explored):
                     continue
-                bp.explored.append(u)
                 tangent = self.null_vectors(found[0], 1)[:, 0]
                 tangent = tangent if tangent @ u >= 0 else -tangent
-                start = self.point(found[0], tangent)
-                head = _Point(x=bp.x, tangent=u, eigenvalues=start_eig, det_sign=0.0)
-                self.follow(start, origin=bp.index, prefix=[head])
+                head = _Point(x=bp.x, tangent=u, eigenvalues=head_eigenvalues, det_sign=0.0)
+                points, arclength, events = self.follow(self.point(found[0], tangent), prefix=[head])
+                self.commit(points, arclength, events, origin=bp)
 
     # -- the whole diagram --------------------------------------------------------------
     def run(self) -> BifurcationDiagram:
@@ -392,12 +426,36 @@ class _Continuation:
         found = self.correct(x0, np.ones(self.K) / np.sqrt(self.K), x0, 0.0)
         if found is None:
             raise ValueError(f"no stationary state found near the homogeneous filling at N = {n_lo!r}")
-        self.follow(self.point(found[0], pi / np.linalg.norm(pi)), origin=-1)
+        self.commit(*self.follow(self.point(found[0], pi / np.linalg.norm(pi))), origin=None)
         done = 0
         while done < len(self.branch_points) and len(self.branches) < self.options.max_branches:
-            self.switch(self.branch_points[done])
+            if self.branch_points[done].explored is not None:
+                self.switch(self.branch_points[done])
             done += 1
         return BifurcationDiagram(branches=self.branches, special_points=self.points, n_range=self.n_range)
+
+
+def _automorphisms(C, atol: float = 1e-9) -> list[np.ndarray]:
+    """Permutations p of the compartments with C[p][:, p] == C (the symmetries of the system)."""
+    K = C.shape[0]
+    found: list[np.ndarray] = []
+    perm: list[int] = []
+
+    def extend():
+        i = len(perm)
+        if i == K:
+            found.append(np.array(perm))
+            return
+        for c in range(K):
+            if c in perm or abs(C[c, c] - C[i, i]) > atol:
+                continue
+            if all(abs(C[c, perm[j]] - C[i, j]) <= atol and abs(C[perm[j], c] - C[j, i]) <= atol for j in range(i)):
+                perm.append(c)
+                extend()
+                perm.pop()
+
+    extend()
+    return found
 
 
 def bifurcation_diagram(flux, C, n_range=(1.0, 16000.0), *, options: ContinuationOptions | None = None) -> BifurcationDiagram:

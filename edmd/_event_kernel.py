@@ -16,13 +16,13 @@ from . import physics as ph
 from .physics import jit
 
 # indices of the float parameter array
-P_EPS, P_EPS_WALL, P_MU, P_BETA0, P_RADIUS, P_TC, P_SIZE = range(7)
+P_EPS, P_EPS_WALL, P_MU, P_BETA0, P_RADIUS, P_TC, P_STALL, P_SIZE = range(8)
 # indices of the counters array
 (C_EVENTS, C_PAIR, C_WALL, C_EDGE, C_PISTON, C_CELL, C_HORIZON, C_STALE, C_TC,
  C_SIZE) = range(10)
 # exit status of advance()
 STATUS_OK, STATUS_STALLED = 0, 1
-#: Consecutive events without the clock moving before a run is declared stalled.
+#: Default number of consecutive events without the clock moving that declares a stall.
 STALL_EVENTS = 1_000_000
 
 
@@ -179,7 +179,7 @@ def predict(g, t_now, pos, vel, t_upd, count, pfrom, geom, params, gcell, head, 
                 k = head[idx]
                 while k >= 0:
                     if k != g:
-                        t = ph.pair_contact_time(pos, vel, t_upd, g, k, geom, sigma)
+                        t = ph.pair_contact_time(pos, vel, t_upd, g, k, geom, sigma, t_now)
                         if t < best:
                             best, kind, code, partner_count = t, ph.EV_PAIR, k, count[k]
                     k = nxt[k]
@@ -244,7 +244,7 @@ def advance(t_end, pos, vel, omega, t_upd, t_last, count, pfrom, geom, params, g
             t_prev = t
         else:
             still += 1
-            if still > STALL_EVENTS:
+            if still > params[P_STALL]:
                 return STATUS_STALLED, t
         counters[C_EVENTS] += 1
         kind = ev_type[g]

@@ -21,8 +21,9 @@ def _counter_dict(c: np.ndarray) -> dict:
             "stale_events": int(c[k.C_STALE]), "horizon_events": int(c[k.C_HORIZON])}
 
 
-def kernel_params(grains, container) -> np.ndarray:
-    """The float parameter array of the kernels: restitutions, friction, radius, TC time."""
+def kernel_params(grains, container, stall_events=k.STALL_EVENTS) -> np.ndarray:
+    """The float parameter array of the kernels: restitutions, friction, radius, TC time and
+    the number of events without the clock moving that declares a stall."""
     p = np.zeros(k.P_SIZE)
     p[k.P_EPS] = grains.restitution
     p[k.P_EPS_WALL] = grains.effective_wall_restitution
@@ -30,6 +31,7 @@ def kernel_params(grains, container) -> np.ndarray:
     p[k.P_BETA0] = grains.tangential_restitution
     p[k.P_RADIUS] = grains.radius
     p[k.P_TC] = grains.tc_for(container.impact_speed)
+    p[k.P_STALL] = stall_events
     return p
 
 
@@ -43,18 +45,21 @@ class EventEngine:
     positions, velocities, angular_velocities : (n, 3) arrays [m, m/s, rad/s]
         State at ``time`` [s] (or, with ``update_times``, the lazy positions at those times).
     log_size : int
-        Number of physical events (time, type, i, j) to record in :attr:`event_log`.
+        Number of physical events (time, type, i, j) to record in :attr:`logged_events`.
+    stall_events : int
+        Consecutive events without the clock moving after which :meth:`advance` raises
+        :class:`StalledRunError`.
     """
 
     name = "event"
 
     def __init__(self, container, grains, positions, velocities, angular_velocities=None,
                  time=0.0, log_size=0, update_times=None, piston_progress=None,
-                 last_collision=None):
+                 last_collision=None, stall_events=k.STALL_EVENTS):
         n = grains.n_grains
         self.container, self.grains = container, grains
         self.geom = container.kernel_array()
-        self.params = kernel_params(grains, container)
+        self.params = kernel_params(grains, container, stall_events)
         self.pos = np.array(positions, dtype=np.float64).reshape(n, 3)
         self.vel = np.array(velocities, dtype=np.float64).reshape(n, 3)
         self.omega = (np.zeros((n, 3)) if angular_velocities is None
@@ -109,7 +114,7 @@ class EventEngine:
         if status == k.STATUS_STALLED:
             g = int(self.heap[0])
             raise StalledRunError(
-                f"run stalled at t = {t:.9g} s: {k.STALL_EVENTS} events without the clock "
+                f"run stalled at t = {t:.9g} s: {int(self.params[k.P_STALL])} events without the clock "
                 f"moving (grain {g}, event '{ph.EVENT_NAMES[self.ev_type[g]]}')")
         self.time = float(t_end)
 

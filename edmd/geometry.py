@@ -249,8 +249,9 @@ class PeriodicBox:
 
     def check_grains(self, grains: Grains) -> None:
         """Raise ``ValueError`` if ``grains`` cannot live in this box."""
-        _require("length", self.length, self.length >= 3 * grains.diameter,
-                 f">= three grain diameters = {3 * grains.diameter:g} m")
+        _require("length", self.length, self.length >= 5 * grains.diameter,
+                 f">= five grain diameters = {5 * grains.diameter:g} m (periodic images must be "
+                 "unambiguous within the 27 neighbour cells)")
         n_max = int(MAX_START_PACKING * self.volume / grains.volume)
         _require("n_grains", grains.n_grains, grains.n_grains <= n_max,
                  f"<= {n_max} for this box (packing fraction {MAX_START_PACKING})")

@@ -54,11 +54,13 @@ def sphere_contact_time(c, b, a):
 
 
 @jit
-def pair_contact_time(pos, vel, t_upd, i, j, geom, sigma):
+def pair_contact_time(pos, vel, t_upd, i, j, geom, sigma, t_image):
     """Absolute time [s] of the next contact of grains i and j (centres ``sigma`` [m] apart).
 
-    Both lazy states are brought to the later of their update times; in the periodic box the
-    separation is the minimum image.
+    Both lazy states are brought to the later of their update times. In the periodic box the
+    pair is taken in its minimum image at time ``t_image`` (the caller's clock); the image only
+    selects a lattice shift, so the arithmetic, and the time found, do not depend on it as long
+    as the chosen image is the one that collides.
     """
     t_ref = max(t_upd[i], t_upd[j])
     dti = t_ref - t_upd[i]
@@ -66,14 +68,15 @@ def pair_contact_time(pos, vel, t_upd, i, j, geom, sigma):
     dx = (pos[j, 0] + vel[j, 0] * dtj) - (pos[i, 0] + vel[i, 0] * dti)
     dy = (pos[j, 1] + vel[j, 1] * dtj) - (pos[i, 1] + vel[i, 1] * dti)
     dz = (pos[j, 2] + vel[j, 2] * dtj) - (pos[i, 2] + vel[i, 2] * dti)
-    if geom[G_KIND] == KIND_BOX:
-        box = geom[G_LX]
-        dx -= box * np.rint(dx / box)
-        dy -= box * np.rint(dy / box)
-        dz -= box * np.rint(dz / box)
     dvx = vel[j, 0] - vel[i, 0]
     dvy = vel[j, 1] - vel[i, 1]
     dvz = vel[j, 2] - vel[i, 2]
+    if geom[G_KIND] == KIND_BOX:
+        box = geom[G_LX]
+        s = t_image - t_ref
+        dx -= box * np.rint((dx + dvx * s) / box)
+        dy -= box * np.rint((dy + dvy * s) / box)
+        dz -= box * np.rint((dz + dvz * s) / box)
     dt = sphere_contact_time(dx * dx + dy * dy + dz * dz - sigma * sigma,
                              dx * dvx + dy * dvy + dz * dvz,
                              dvx * dvx + dvy * dvy + dvz * dvz)
@@ -244,7 +247,7 @@ def piston_contact_time(z0, vz, t0, side, t_from, horizon, geom, radius):
     t = t_from
     # outside the piston's reach: the first possible contact is a linear crossing
     dist = sgn * (z0 + vz * (t - t0)) + reach - radius     # > 0: out of reach
-    if dist > 0.0:
+    if dist > PISTON_TOLERANCE:
         if toward <= 0.0:
             return INF, t_from, False
         t = t + dist / toward

@@ -26,11 +26,13 @@ Decisions (the paper leaves them open):
   same feature and the normal turns continuously from the face to the edge), pistons.
 - The tangential law has no spring: in a sticking contact the tangential velocity of the
   contact points relaxes exponentially, ``g_t(t) = g_t(0) exp(-k_t (1 + 1/q) t / m_eff)``
-  (q = 2/5), so the largest tangential restitution is
-  ``beta0 = -exp(-(1 + 1/q) k_t t_contact / m_eff)`` in (-1, 0): it reaches 0 only for an
-  infinite k_t and is never positive. While the bound holds throughout (sliding), the outcome
+  (q = 2/5) while the normal force is repulsive, so the largest tangential restitution is
+  ``beta0 = -exp(-(1 + 1/q) k_t t_+ / m_eff)`` in (-1, 0) (t_+ the repulsive part of the
+  contact, :func:`repulsive_duration`): it reaches 0 only for an infinite k_t and is never
+  positive (:func:`sticking_tangential_restitution`, :func:`tangential_stiffness_for`). While the bound holds throughout (sliding), the outcome
   is Walton's sliding branch. The default k_t makes the sticking relaxation time a tenth of the
-  pair contact duration (beta0 = -exp(-10), practically 0, for pairs and walls alike).
+  pair contact duration (beta0 = -exp(-9.8) = -6e-5 for pairs and -1e-3 for walls with
+  eps = 0.9: practically 0, so the hard engine's mapped beta0 is 0 for both).
 - Contacts are counted when they begin (overlap from <= 0 to > 0 between two steps), so that
   the counts compare with the hard engine's collisions.
 """
@@ -52,10 +54,29 @@ TANGENTIAL_RELAXATION = 0.1
 SKIN = 0.2
 
 
-def sticking_tangential_restitution(tangential_stiffness, effective_mass, contact_duration):
+def repulsive_duration(contact_duration, restitution):
+    """Part [s] of a linear spring-dashpot contact during which the normal force is repulsive.
+
+    The dashpot makes the force ``k delta + gamma d(delta)/dt`` attractive in the last part of
+    the contact; with b = -ln(eps)/pi (= gamma / (2 m_eff omega)),
+
+    .. math:: t_+ = t_c \left(1 - \arctan\frac{2b}{1 - b^2} / \pi\right)
+
+    (t_+ = t_c for eps = 1; 0.979 t_c for eps = 0.9).
+    """
+    b = -math.log(restitution) / math.pi
+    return contact_duration * (1.0 - math.atan2(2.0 * b, 1.0 - b * b) / math.pi)
+
+
+def sticking_tangential_restitution(tangential_stiffness, effective_mass, contact_duration,
+                                    restitution=1.0):
     """Largest tangential restitution beta0 of the no-spring law ``F_t = -k_t v_t``.
 
-    .. math:: \\beta_0 = -\\exp\\left(-(1 + 1/q)\\, k_t t_c / m_{eff}\\right),\\quad q = 2/5
+    In a contact that never slides the tangential velocity of the contact points relaxes as
+    ``exp(-(1 + 1/q) k_t t / m_eff)`` while the normal force is repulsive (friction needs a
+    compressive force, see :func:`repulsive_duration`), so
+
+    .. math:: \beta_0 = -\exp\left(-(1 + 1/q)\, k_t t_+ / m_{eff}\right),\quad q = 2/5
 
     Parameters
     ----------
@@ -64,19 +85,26 @@ def sticking_tangential_restitution(tangential_stiffness, effective_mass, contac
     effective_mass : float [kg]
         m/2 for a pair of grains, m for a grain against a wall.
     contact_duration : float [s]
-        Duration of the contact.
+        Duration t_c of the contact.
+    restitution : float
+        Normal restitution eps of the contact.
     """
     q = INERTIA_FACTOR
-    return -math.exp(-(1.0 + 1.0 / q) * tangential_stiffness * contact_duration / effective_mass)
+    t_plus = repulsive_duration(contact_duration, restitution)
+    return -math.exp(-(1.0 + 1.0 / q) * tangential_stiffness * t_plus / effective_mass)
 
 
-def tangential_stiffness_for(beta0, effective_mass, contact_duration):
-    """k_t [kg/s] whose sticking limit is the tangential restitution ``beta0`` in (-1, 0)."""
+def tangential_stiffness_for(beta0, effective_mass, contact_duration, restitution=1.0):
+    """k_t [kg/s] whose sticking limit is the tangential restitution ``beta0`` in (-1, 0).
+
+    The inverse of :func:`sticking_tangential_restitution`.
+    """
     if not -1.0 < beta0 < 0.0:
         raise ValueError(f"beta0={beta0!r} is out of range: a soft contact without a tangential "
                          "spring reaches only beta0 in (-1, 0)")
     q = INERTIA_FACTOR
-    return -math.log(-beta0) * effective_mass / ((1.0 + 1.0 / q) * contact_duration)
+    t_plus = repulsive_duration(contact_duration, restitution)
+    return -math.log(-beta0) * effective_mass / ((1.0 + 1.0 / q) * t_plus)
 
 
 def _counter_dict(c: np.ndarray) -> dict:
@@ -267,9 +295,11 @@ class SoftEngine:
     def sticking_restitution(self) -> tuple[float, float]:
         """Largest tangential restitution beta0 of (pair, wall) contacts: the hard model's mapping."""
         kt = self.tangential_stiffness
+        g = self.grains
         return (sticking_tangential_restitution(kt, self.pair_contact.effective_mass,
-                                                self.contact_duration),
-                sticking_tangential_restitution(kt, self.grains.mass, self.wall_contact_duration))
+                                                self.contact_duration, g.restitution),
+                sticking_tangential_restitution(kt, g.mass, self.wall_contact_duration,
+                                                g.effective_wall_restitution))
 
     def metadata(self) -> dict:
         """The derived parameters as plain values (SI units)."""

@@ -1,0 +1,182 @@
+"""A small pure-Python event-driven engine: the test oracle of the compiled scheduler.
+
+It keeps a calendar of every predicted event in a :class:`sortedcontainers.SortedList`,
+predicts all pairs without cells and invalidates events with collision counters: a scheduler
+written independently of :mod:`edmd._event_kernel` but sharing the physics functions of
+:mod:`edmd.physics`, so that at small N both produce the same sequence of events.
+It is O(N) per event: meant for tens of grains.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from sortedcontainers import SortedList
+
+from . import physics as ph
+from .event_engine import StalledRunError, kernel_params, _counter_dict
+from . import _event_kernel as k
+
+
+class OracleEngine:
+    """Same constructor, state and ``advance`` as :class:`~edmd.event_engine.EventEngine`."""
+
+    name = "oracle"
+
+    def __init__(self, container, grains, positions, velocities, angular_velocities=None,
+                 time=0.0, log_size=0):
+        n = grains.n_grains
+        self.container, self.grains = container, grains
+        self.geom = container.kernel_array()
+        p = kernel_params(grains, container)
+        self.eps, self.eps_wall, self.mu = p[k.P_EPS], p[k.P_EPS_WALL], p[k.P_MU]
+        self.beta0, self.radius, self.tc = p[k.P_BETA0], p[k.P_RADIUS], p[k.P_TC]
+        self.periodic = self.geom[ph.G_KIND] == ph.KIND_BOX
+        self.pos = np.array(positions, dtype=float).reshape(n, 3)
+        self.vel = np.array(velocities, dtype=float).reshape(n, 3)
+        self.omega = (np.zeros((n, 3)) if angular_velocities is None
+                      else np.array(angular_velocities, dtype=float).reshape(n, 3))
+        self.time = float(time)
+        self.t_upd = np.full(n, self.time)
+        self.t_last = np.full(n, -math.inf)
+        self.count = np.zeros(n, np.int64)
+        self.pfrom = np.full((n, 2), self.time)
+        self.counters = np.zeros(k.C_SIZE, np.int64)
+        self.log_size = log_size
+        self.log: list[tuple] = []
+        self.calendar = SortedList()
+        for g in range(n):
+            self._predict(g, self.time, pairs_from=g + 1)
+
+    # -- calendar -------------------------------------------------------------------------------
+    def _schedule(self, t, kind, i, j, t_now):
+        cj = self.count[j] if kind == ph.EV_PAIR else 0
+        self.calendar.add((max(t, t_now), kind, i, j, int(self.count[i]), int(cj)))
+
+    def _predict(self, g, t_now, pairs_from=0):
+        """Schedule every future event of grain g (pairs with grains >= pairs_from, or all)."""
+        sigma = 2 * self.radius
+        for j in range(pairs_from, len(self.pos)):
+            if j != g:
+                t = ph.pair_contact_time(self.pos, self.vel, self.t_upd, g, j, self.geom, sigma,
+                                         t_now)
+                if t < math.inf:
+                    self._schedule(t, ph.EV_PAIR, g, j, t_now)
+        if self.periodic:
+            # the minimum image chosen now is the colliding one for any contact before the
+            # pair's separation can change by L/2 - sigma: re-predict before that
+            v_rel = 2.0 * 2.0 * np.sqrt((self.vel**2).sum(axis=1).max())
+            dt = (0.5 * self.geom[ph.G_LX] - sigma) / max(v_rel, 1e-300)
+            self._schedule(t_now + dt, ph.EV_HORIZON, g, -1, t_now)
+            return
+        x, v, t0 = self.pos[g], self.vel[g], self.t_upd[g]
+        t, kind, code = ph.wall_contact_time(x[0], x[1], x[2], v[0], v[1], v[2], t0, self.geom,
+                                             self.radius)
+        if t < math.inf:
+            self._schedule(t, kind, g, code, t_now)
+        for side in range(2):
+            self._predict_piston(g, side, t_now)
+
+    def _predict_piston(self, g, side, t_now):
+        t, progress, found = ph.piston_contact_time(self.pos[g, 2], self.vel[g, 2], self.t_upd[g],
+                                                    side, self.pfrom[g, side], math.inf,
+                                                    self.geom, self.radius)
+        self.pfrom[g, side] = progress
+        if t < math.inf:
+            self._schedule(t, ph.EV_PISTON if found else ph.EV_HORIZON, g, side, t_now)
+
+    def _touch(self, g, t):
+        self.count[g] += 1
+        self.t_last[g] = t
+        self.pfrom[g] = t
+
+    def _move(self, g, t):
+        self.pos[g] += self.vel[g] * (t - self.t_upd[g])
+        self.t_upd[g] = t
+
+    def _record(self, t, kind, i, j):
+        if len(self.log) < self.log_size:
+            self.log.append((t, kind, i, j))
+
+    # -- running --------------------------------------------------------------------------------
+    def advance(self, t_end: float) -> None:
+        """Process every event up to ``t_end`` [s]."""
+        still, t_prev = 0, -math.inf
+        while self.calendar and self.calendar[0][0] <= t_end:
+            t, kind, i, j, ci, cj = self.calendar.pop(0)
+            if ci != self.count[i] or (kind == ph.EV_PAIR and cj != self.count[j]):
+                continue                                   # stale
+            still = still + 1 if t <= t_prev else 0
+            t_prev = t
+            if still > k.STALL_EVENTS:
+                raise StalledRunError(f"oracle run stalled at t = {t:.9g} s")
+            self.counters[k.C_EVENTS] += 1
+            if kind == ph.EV_HORIZON:
+                self.counters[k.C_HORIZON] += 1
+                if j < 0:
+                    self._predict(i, t)            # periodic-image refresh
+                else:
+                    self._predict_piston(i, j, t)
+                continue
+            if kind == ph.EV_PAIR:
+                self._move(i, t)
+                self._move(j, t)
+                e, elastic = ph.restitution_with_tc(self.eps, t, self.t_last[i], self.t_last[j],
+                                                    self.tc)
+                n = ph.pair_normal(self.pos, i, j, self.geom)
+                if ph.collide_pair(self.vel, self.omega, i, j, *n, e, self.mu, self.beta0,
+                                   self.radius):
+                    self.counters[k.C_PAIR] += 1
+                    self.counters[k.C_TC] += elastic
+                    self._record(t, kind, min(i, j), max(i, j))
+                self._touch(i, t)
+                self._touch(j, t)
+                self._predict(i, t)
+                self._predict(j, t)
+                continue
+            self._move(i, t)
+            e, elastic = ph.restitution_with_tc(self.eps_wall, t, self.t_last[i], self.t_last[i],
+                                                self.tc)
+            if kind == ph.EV_PISTON:
+                _, vp = ph.piston_state(t, j, self.geom)
+                n = (0.0, 0.0, -1.0 if j == 0 else 1.0)
+                hit = ph.collide_wall(self.vel, self.omega, i, *n, vp, e, self.mu, self.beta0,
+                                      self.radius)
+                self.counters[k.C_PISTON] += hit
+            else:
+                n = ph.wall_normal(*self.pos[i], kind, j, self.geom)
+                hit = ph.collide_wall(self.vel, self.omega, i, *n, 0.0, e, self.mu, self.beta0,
+                                      self.radius)
+                self.counters[k.C_WALL if kind == ph.EV_WALL else k.C_EDGE] += hit
+            if hit:
+                self.counters[k.C_TC] += elastic
+                self._record(t, kind, i, j)
+            self._touch(i, t)
+            self._predict(i, t)
+        self.time = float(t_end)
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(n, 3) positions at :attr:`time` [m]."""
+        p = self.pos + self.vel * (self.time - self.t_upd)[:, None]
+        return np.mod(p, self.geom[ph.G_LX]) if self.periodic else p
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """(n, 3) velocities [m/s]."""
+        return self.vel.copy()
+
+    @property
+    def angular_velocities(self) -> np.ndarray:
+        """(n, 3) angular velocities [rad/s]."""
+        return self.omega.copy()
+
+    @property
+    def stats(self) -> dict:
+        """Cumulative event counts."""
+        return _counter_dict(self.counters)
+
+    @property
+    def logged_events(self) -> np.ndarray:
+        """(m, 4) array of the recorded physical events: time, type, i, j (or wall code)."""
+        return np.array(self.log, dtype=float).reshape(-1, 4)

@@ -200,7 +200,7 @@ def iterate(
     if noise != "binomial" and isinstance(flux, PaperFlux):
         _paper_real_steps(flux, C, n, rng, noise, n_steps, records, record_every)
     else:
-        step = _binomial_step(flux, C, rng) if noise == "binomial" else _real_step(flux, C, rng, noise, n_realisations)
+        step = _binomial_step(flux, C, rng) if noise == "binomial" else _real_step(flux, C, rng, noise, n_realisations, n_steps)
         for t in range(1, n_steps + 1):
             n = step(n, t)
             if t % record_every == 0:
@@ -218,20 +218,19 @@ def _paper_real_steps(flux, C, n, rng, noise, n_steps, records, record_every):
         _kernels.paper_real_steps(n, C, zeta, noise == "gaussian", flux.kernel_params, records, record_every, t0, steps)
 
 
-def _real_step(flux, C, rng, noise, n_realisations):
-    """Step of the real-valued rules: Gaussian (Eq. 12) or no noise."""
+def _real_step(flux, C, rng, noise, n_realisations, n_steps):
+    """Step of the real-valued rules for any flux (numpy); same random stream as the kernel."""
     K = C.shape[0]
-    zeta = np.empty((0, n_realisations, K))
+    zeta = np.empty((n_realisations, min(_CHUNK, n_steps), K) if noise == "gaussian" else (0, 0, 0))
 
     def step(n, t):
-        nonlocal zeta
         outflow = flux(n)
         if noise == "gaussian":
             if (t - 1) % _CHUNK == 0:
-                zeta = rng.standard_normal((_CHUNK, n_realisations, K))
+                _kernels.fill_standard_normal(rng, zeta)
             with np.errstate(invalid="ignore", divide="ignore"):
                 variance = np.where(n > 0, outflow * (1.0 - outflow / n), 0.0)
-            outflow = outflow + zeta[(t - 1) % _CHUNK] * np.sqrt(np.maximum(variance, 0.0))
+            outflow = outflow + zeta[:, (t - 1) % _CHUNK] * np.sqrt(np.maximum(variance, 0.0))
         np.clip(outflow, 0.0, n, out=outflow)
         return n + outflow @ C
 

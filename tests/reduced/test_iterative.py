@@ -54,8 +54,9 @@ def test_gaussian_and_binomial_agree_in_mean_and_variance_where_gaussian_is_vali
     kwargs = dict(n_steps=200, n_realisations=4000)
     gauss = reduced.iterate(F, C, [700, 300], noise="gaussian", seed=11, **kwargs).final[:, 0]
     binom = reduced.iterate(F, C, [700, 300], noise="binomial", seed=12, **kwargs).final[:, 0]
-    # exact stationary law of n_0 for the binomial rule: mean 500, var = N p(1-p)/(2 (1 - (1 - 2p)^2)/(...)) ;
-    # compare the two samples: the mean within 5 standard errors, the variance within 10 %
+    # By symmetry both means are N/2 = 500. Compare the samples: means within 5 standard
+    # errors; variances within 10 % (the relative standard error of a variance from 4000
+    # draws is sqrt(2/4000) = 2.2 %, so 10 % is 4.5 of them).
     se = np.sqrt((gauss.var() + binom.var()) / gauss.size)
     assert abs(gauss.mean() - binom.mean()) < 5 * se
     assert gauss.var() == pytest.approx(binom.var(), rel=0.1)

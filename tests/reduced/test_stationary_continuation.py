@@ -1,0 +1,141 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import reduced
+
+
+def one_hump(a):
+    """F = n exp(-n/a): increasing up to n = a, decreasing beyond."""
+    return reduced.CallableFlux(function=lambda n: n * np.exp(-n / a), derivative_function=lambda n: (1 - n / a) * np.exp(-n / a))
+
+
+TWO = np.array([[-1.0, 1.0], [1.0, -1.0]])
+
+
+@pytest.mark.parametrize("C", [TWO, reduced.paper_flux_matrix()], ids=["K=2", "K=4"])
+def test_uniform_state_is_stable_iff_flux_increases(C):
+    """The classical result: the uniform state loses stability where F'(N/K) = 0."""
+    a = 100.0
+    K = C.shape[0]
+    F = one_hump(a)
+    for n_total in (0.5 * K * a, 0.9 * K * a, 1.1 * K * a, 2 * K * a):
+        uniform = [s for s in reduced.stationary_states(F, C, n_total) if np.allclose(s.fillings, n_total / K)]
+        assert len(uniform) == 1
+        assert uniform[0].stable == (n_total < K * a)
+
+
+def test_pitchfork_normal_form_for_two_compartments():
+    """K = 2, one-humped F: the branch point sits exactly at N = 2a; the asymmetric
+    branch n_1 != n_2 with F(n_1) = F(n_2), i.e. n_1 exp(-n_1/a) = n_2 exp(-n_2/a)."""
+    a = 100.0
+    F = one_hump(a)
+    diagram = reduced.bifurcation_diagram(F, TWO, n_range=(1, 800))
+    branch_points = [p for p in diagram.special_points if p.kind == "branch"]
+    assert len(branch_points) == 1
+    assert branch_points[0].n_total == pytest.approx(2 * a, rel=1e-8)
+    asymmetric = [b for b in diagram.branches if b.origin == diagram.special_points.index(branch_points[0])]
+    assert asymmetric
+    for branch in asymmetric:
+        n1, n2 = branch.fillings[1:].T
+        assert np.allclose(F(n1), F(n2), rtol=1e-8)
+        assert np.all(branch.stable[1:][np.abs(n1 - n2) > 1])  # the cluster states are stable
+
+
+def test_stability_flags_agree_with_eigenvalue_counts(paper_system):
+    F, C = paper_system
+    diagram = reduced.bifurcation_diagram(F, C, n_range=(1, 16000))
+    for branch in diagram.branches:
+        assert np.array_equal(branch.stable, branch.n_unstable == 0) or np.all(
+            branch.stable <= (branch.n_unstable == 0)
+        )
+        assert np.array_equal(branch.stable, np.all(branch.eigenvalues.real < 0, axis=1))
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(200.0, 16000.0))
+def test_stationary_state_flags_match_eigenvalues(n_total):
+    F, C = reduced.example_paper_flux(), reduced.paper_flux_matrix()
+    for state in reduced.stationary_states(F, C, n_total):
+        assert state.stable == (state.n_unstable == 0 and np.all(state.eigenvalues.real != 0))
+        assert state.stable_map == bool(np.all(np.abs(1 + state.eigenvalues) < 1))
+        assert state.fillings.sum() == pytest.approx(n_total, rel=1e-9)
+        assert np.allclose(F(state.fillings), state.phi, rtol=1e-8)
+
+
+def test_special_points_lie_inside_their_bisection_intervals(paper_system):
+    F, C = paper_system
+    diagram = reduced.bifurcation_diagram(F, C, n_range=(1, 16000))
+    kinds = {p.kind for p in diagram.special_points}
+    assert {"fold", "branch"} <= kinds
+    for point in diagram.special_points:
+        lo, hi = point.bracket
+        assert lo <= point.arclength <= hi
+        assert hi - lo <= 1e-6 * 16000 or point.kind == "branch"
+        n_lo, n_hi = sorted(point.bracket_n_total)
+        slack = 1e-6 * 16000
+        assert n_lo - slack <= point.n_total <= n_hi + slack
+
+
+def test_symmetric_triple_branch_point_is_found_and_switched_from(paper_system):
+    """The uniform state of the 2 x 2 cell loses 3 eigenvalues at once at N = 4 n_max."""
+    F, C = paper_system
+    n_max = F.extrema((0, 16000))[0]
+    diagram = reduced.bifurcation_diagram(F, C, n_range=(1, 16000))
+    triple = [p for p in diagram.special_points if p.kind == "branch" and abs(p.n_total - 4 * n_max) < 1e-3]
+    assert len(triple) == 1 and triple[0].multiplicity == 3
+    index = diagram.special_points.index(triple[0])
+    children = [b for b in diagram.branches if b.origin == index]
+    # one cluster (4), one empty (4), side pairs (4), diagonal pairs (2) half-branches
+    patterns = {tuple(np.argsort(b.fillings[-1])[::-1][:1]) for b in children}
+    assert len(children) >= 10 and len(patterns) == 4
+
+
+def test_continuation_and_sum_functions_agree_on_the_paper_system(paper_system):
+    F, C = paper_system
+    diagram = reduced.bifurcation_diagram(F, C, n_range=(1, 16000))
+    for n_total in (1000.0, 2500.0, 4200.0, 7000.0, 9000.0, 12000.0):
+        states = reduced.stationary_states(F, C, n_total)
+        crossings = diagram.states_at(n_total)
+        # every sum-function state lies on a branch, with the same stability
+        for state in states:
+            distances = [np.abs(x - state.fillings).max() for x, _ in crossings]
+            k = int(np.argmin(distances))
+            assert distances[k] < 1e-3 * n_total, (n_total, state)
+            assert crossings[k][1] == state.stable
+        # and every branch crossing is a sum-function state
+        for x, _ in crossings:
+            assert min(np.abs(x - s.fillings).max() for s in states) < 1e-3 * n_total
+
+
+def test_diagram_round_trip_and_plot(tmp_path, paper_system):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    F, C = paper_system
+    diagram = reduced.bifurcation_diagram(F, C, n_range=(1, 16000))
+    diagram.save(tmp_path / "d.npz")
+    again = reduced.BifurcationDiagram.load(tmp_path / "d.npz")
+    assert len(again.branches) == len(diagram.branches)
+    assert np.array_equal(again.branches[3].fillings, diagram.branches[3].fillings)
+    assert [p.kind for p in again.special_points] == [p.kind for p in diagram.special_points]
+    ax = again.plot()
+    assert ax.get_xlabel().startswith("N")
+
+
+def test_sum_function_route_requires_a_one_dimensional_kernel():
+    C = np.zeros((4, 4))
+    C[:2, :2] = TWO
+    C[2:, 2:] = TWO
+    with pytest.raises(ValueError, match="one-dimensional"):
+        reduced.stationary_states(one_hump(10.0), C, 100.0)
+
+
+def test_lattice_with_non_uniform_kernel_uses_the_weighted_route():
+    C = reduced.lattice_flux_matrix(shape=(1, 3), side=1.0, diagonal=0.0)
+    pi = reduced.stationary_flux_vector(C)
+    assert np.allclose(pi, [0.75, 1.5, 0.75])
+    F = one_hump(100.0)
+    for state in reduced.stationary_states(F, C, 150.0):
+        assert np.allclose(C.T @ F(state.fillings), 0, atol=1e-9)

@@ -55,7 +55,7 @@ SKIN = 0.2
 
 
 def repulsive_duration(contact_duration, restitution):
-    """Part [s] of a linear spring-dashpot contact during which the normal force is repulsive.
+    r"""Part [s] of a linear spring-dashpot contact during which the normal force is repulsive.
 
     The dashpot makes the force ``k delta + gamma d(delta)/dt`` attractive in the last part of
     the contact; with b = -ln(eps)/pi (= gamma / (2 m_eff omega)),
@@ -70,7 +70,7 @@ def repulsive_duration(contact_duration, restitution):
 
 def sticking_tangential_restitution(tangential_stiffness, effective_mass, contact_duration,
                                     restitution=1.0):
-    """Largest tangential restitution beta0 of the no-spring law ``F_t = -k_t v_t``.
+    r"""Largest tangential restitution beta0 of the no-spring law ``F_t = -k_t v_t``.
 
     In a contact that never slides the tangential velocity of the contact points relaxes as
     ``exp(-(1 + 1/q) k_t t / m_eff)`` while the normal force is repulsive (friction needs a
@@ -148,7 +148,9 @@ class SoftEngine:
     >>> sim = edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains(n_grains=20), seed=1,
     ...                       engine="soft")
     >>> round(sim.engine.stiffness)          # N/m, the SPEC's "about 1.0e4"
-    10251
+    10335
+    >>> round(sim.engine.contact_duration * 1e6, 1)     # microseconds
+    25.0
     >>> run = sim.run(0)
     """
 

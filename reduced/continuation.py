@@ -49,6 +49,8 @@ from .stationary import conserving_basis
 
 __all__ = ["ContinuationOptions", "bifurcation_diagram"]
 
+_LOCATE_NEWTON = 60  # Newton converges only linearly next to a branch point
+
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class ContinuationOptions:
@@ -151,19 +153,21 @@ class _Continuation:
 
     # -- the system ---------------------------------------------------------------------
     def g(self, x):
-        return self.QtCt @ self.flux(x)
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self.QtCt @ self.flux(x)
 
     def dg(self, x):
-        return self.QtCt * self.flux.derivative(x)[None, :]
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self.QtCt * self.flux.derivative(x)[None, :]
 
     def eigenvalues(self, x):
         eig = np.linalg.eigvals(self.dg(x) @ self.Q)
         return eig[np.argsort(-eig.real, kind="stable")]
 
-    def correct(self, x, normal, base, value):
+    def correct(self, x, normal, base, value, max_newton=None):
         """Newton on g(x) = 0, normal . (x - base) = value; returns (x, iterations) or None."""
         scale = max(1.0, float(np.abs(x).max()))
-        for iteration in range(1, self.options.max_newton + 1):
+        for iteration in range(1, (max_newton or self.options.max_newton) + 1):
             residual = np.append(self.g(x), normal @ (x - base) - value)
             try:
                 dx = np.linalg.solve(np.vstack([self.dg(x), normal]), residual)
@@ -216,7 +220,7 @@ class _Continuation:
         p_lo, p_hi = a, b
         while hi - lo > self.options.bisection_tol * self.width:
             mid = 0.5 * (lo + hi)
-            found = self.correct(a.x + mid * a.tangent, a.tangent, a.x, mid)
+            found = self.correct(a.x + mid * a.tangent, a.tangent, a.x, mid, max_newton=_LOCATE_NEWTON)
             if found is None:
                 break
             p_mid = self.point(found[0], a.tangent)
@@ -225,7 +229,7 @@ class _Continuation:
             else:
                 hi, p_hi = mid, p_mid
         mid = 0.5 * (lo + hi)
-        found = self.correct(a.x + mid * a.tangent, a.tangent, a.x, mid)
+        found = self.correct(a.x + mid * a.tangent, a.tangent, a.x, mid, max_newton=_LOCATE_NEWTON)
         x = found[0] if found is not None else 0.5 * (p_lo.x + p_hi.x)
         eig = self.eigenvalues(x)
         smooth = not self.on_kink(x)
@@ -249,6 +253,7 @@ class _Continuation:
             multiplicity=multiplicity,
             smooth=smooth,
             eigenvalues=eig,
+            located=converged,
         )
         return point, p_lo.tangent, converged
 
@@ -266,8 +271,7 @@ class _Continuation:
         spread = np.linalg.norm(point.bracket_fillings[1] - point.bracket_fillings[0])
         known = self.find_branch_point(point.fillings, max(1e-5 * self.width, 10 * spread if not converged else spread))
         if known is not None:
-            if known.explored is not None:
-                known.explored.extend([-tangent_in, tangent_out])
+            known.explored.extend([-tangent_in, tangent_out])
             return
         self.points.append(point)
         self.branch_points.append(
@@ -277,7 +281,7 @@ class _Continuation:
                 tangent=tangent_in,
                 multiplicity=point.multiplicity,
                 smooth=point.smooth,
-                explored=[-tangent_in, tangent_out] if converged else None,  # None: not switched from
+                explored=[-tangent_in, tangent_out],
             )
         )
 
@@ -297,7 +301,7 @@ class _Continuation:
             if origin is not None:
                 origin_image = self.find_branch_point(origin.x[perm], tol)
                 origin_index = origin_image.index if origin_image is not None else origin.index
-                if origin_image is not None and origin_image.explored is not None:
+                if origin_image is not None:
                     origin_image.explored.append(points[0].tangent[perm])
             index = len(self.branches)
             self.branches.append(Branch(fillings=image, eigenvalues=eigenvalues, arclength=np.asarray(arclength), origin=origin_index))
@@ -312,6 +316,7 @@ class _Continuation:
                     multiplicity=point.multiplicity,
                     smooth=point.smooth,
                     eigenvalues=point.eigenvalues,
+                    located=point.located,
                 )
                 self.register(moved, tangent_in[perm], tangent_out[perm], converged)
 
@@ -407,8 +412,7 @@ class _Continuation:
                 u = r / distance
                 if any(u @ e > 0.98 for e in bp.explored):
                     continue
-                tangent = self.null_vectors(found[0], 1)[:, 0]
-                tangent = tangent if tangent @ u >= 0 else -tangent
+                tangent = self.tangent(found[0], u)
                 head = _Point(x=bp.x, tangent=u, eigenvalues=head_eigenvalues, det_sign=0.0)
                 points, arclength, events = self.follow(self.point(found[0], tangent), prefix=[head])
                 self.commit(points, arclength, events, origin=bp)
@@ -429,8 +433,7 @@ class _Continuation:
         self.commit(*self.follow(self.point(found[0], pi / np.linalg.norm(pi))), origin=None)
         done = 0
         while done < len(self.branch_points) and len(self.branches) < self.options.max_branches:
-            if self.branch_points[done].explored is not None:
-                self.switch(self.branch_points[done])
+            self.switch(self.branch_points[done])
             done += 1
         return BifurcationDiagram(branches=self.branches, special_points=self.points, n_range=self.n_range)
 

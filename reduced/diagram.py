@@ -89,6 +89,10 @@ class SpecialPoint:
         instead of crossing it).
     eigenvalues : numpy.ndarray, (K - 1,)
         At the point.
+    located : bool
+        Whether the bisection reached its tolerance (the corrector can fail next to a
+        branch point, where Newton's method loses its quadratic convergence); if False
+        the point is the best one found, within ``bracket``.
     """
 
     kind: str
@@ -100,6 +104,7 @@ class SpecialPoint:
     multiplicity: int
     smooth: bool
     eigenvalues: np.ndarray
+    located: bool = True
 
     @property
     def n_total(self) -> float:
@@ -119,7 +124,7 @@ class SpecialPoint:
 
 
 _POINT_ARRAYS = ("fillings", "bracket", "bracket_fillings", "eigenvalues")
-_POINT_SCALARS = ("branch", "arclength", "multiplicity", "smooth")
+_POINT_SCALARS = ("branch", "arclength", "multiplicity", "smooth", "located")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -199,6 +204,7 @@ class BifurcationDiagram:
                     multiplicity=int(data["point_multiplicity"][k]),
                     smooth=bool(data["point_smooth"][k]),
                     eigenvalues=data["point_eigenvalues"][k],
+                    located=bool(data["point_located"][k]),
                 )
                 for k, kind in enumerate(data["point_kind"])
             ]

@@ -269,7 +269,7 @@ class _Continuation:
             self.points.append(point)
             return
         spread = np.linalg.norm(point.bracket_fillings[1] - point.bracket_fillings[0])
-        known = self.find_branch_point(point.fillings, max(1e-5 * self.width, 10 * spread if not converged else spread))
+        known = self.find_branch_point(point.fillings, max(1e-5 * self.width, 10 * spread))
         if known is not None:
             known.explored.extend([-tangent_in, tangent_out])
             return

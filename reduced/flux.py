@@ -310,7 +310,7 @@ class CallableFlux(FluxFunction):
     --------
     >>> import numpy as np
     >>> F = CallableFlux(function=lambda n: n * np.exp(-n / 100), derivative_function=lambda n: (1 - n / 100) * np.exp(-n / 100))
-    >>> [round(x, 6) for x in F.extrema(domain=(0, 1000))]
+    >>> [round(float(x), 6) for x in F.extrema(domain=(0, 1000))]
     [100.0]
     """
 

@@ -73,10 +73,11 @@ def compare(soft_seeds, event_seeds):
 def test_cooling_gas_soft_against_event_and_haff():
     """Two soft runs against eight event-driven runs (seeds 1-8).
 
-    Measured: the soft gas cools 2-4 % slower than the hard one (1 sigma 1-2 %), the hard gas
-    follows Haff within 0.5 %. The sign and size match the soft model's own oblique-collision
-    restitution, which exceeds eps by up to 0.004 at 45-75 deg (the centrifugal term of a
-    contact with finite overlap, test_soft_binary): 1 - eps_eff^2 is then up to 4 % smaller.
+    Measured: soft/event - 1 of T/T0 = +0.02 to +0.04 (1 sigma 0.01-0.02); the hard gas
+    follows Haff within 0.5 %. With 6 soft and 24 event seeds (the slow test) the difference
+    is +0.004 to +0.018 +- 0.006-0.013: soft cools at most ~2 % slower, consistent with the
+    soft model's own oblique-collision restitution, which exceeds eps by up to 0.004 at
+    45-75 deg (the centrifugal term of a contact with finite overlap, test_soft_binary).
     """
     s_mean, h_mean, err, theory, cs, ch = compare([1, 2], range(1, 9))
     rel = np.abs(s_mean / h_mean - 1)

@@ -1,19 +1,26 @@
 """The event-driven scheduler, compiled with numba.
 
-One event per grain (its earliest), kept in an array-based binary min-heap over grains;
-a popped pair event whose partner has collided since the prediction (collision counters) is
-stale and only triggers a re-prediction. Cell lists (doubly linked, head/next/prev arrays)
-with cell-crossing events limit the pair predictions to the 27 neighbouring cells; the cells
-cover the largest extent of the container so that piston motion never moves a boundary.
-Grain states are lazy (position at the grain's own update time). All physics comes from
-:mod:`edmd.physics`.
+Each grain holds two pending events: its earliest *main* event (pair, wall, edge, piston or
+re-prediction "horizon") and its next cell crossing; the heap key is the earlier of the two.
+The heap is an array-based binary min-heap over grains. A popped pair event whose partner has
+collided since the prediction (collision counters) is stale and only triggers a re-prediction.
+Cell lists (doubly linked head/next/prev arrays) cover the largest extent of the container,
+so that piston motion never moves a cell boundary; after a crossing only the nine cells that
+entered the neighbourhood are scanned. Grain states are lazy (position at the grain's own
+update time). All the physics comes from :mod:`edmd.physics`.
+
+State is passed as three named tuples of arrays: ``S`` (grains), ``C`` (cells), ``E`` (events).
 """
-import math
+from collections import namedtuple
 
 import numpy as np
 
 from . import physics as ph
-from .physics import jit
+from .physics import jit, jit_inline
+
+GrainArrays = namedtuple("GrainArrays", "pos vel omega t_upd t_last count pfrom")
+CellArrays = namedtuple("CellArrays", "gcell head nxt prv ncell size origin")
+EventArrays = namedtuple("EventArrays", "t kind code pc cr_t cr_code key heap hpos")
 
 # indices of the float parameter array
 P_EPS, P_EPS_WALL, P_MU, P_BETA0, P_RADIUS, P_TC, P_STALL, P_SIZE = range(8)
@@ -26,15 +33,15 @@ STATUS_OK, STATUS_STALLED = 0, 1
 STALL_EVENTS = 1_000_000
 
 
-# -- binary heap over grains keyed by ev_t --------------------------------------------------------
-@jit
-def _sift_up(heap, hpos, ev_t, k):
+# -- binary heap over grains keyed by E.key ------------------------------------------------------
+@jit_inline
+def _sift_up(heap, hpos, key, k):
     g = heap[k]
-    t = ev_t[g]
+    t = key[g]
     while k > 0:
         parent = (k - 1) >> 1
         p = heap[parent]
-        if ev_t[p] <= t:
+        if key[p] <= t:
             break
         heap[k] = p
         hpos[p] = k
@@ -43,19 +50,19 @@ def _sift_up(heap, hpos, ev_t, k):
     hpos[g] = k
 
 
-@jit
-def _sift_down(heap, hpos, ev_t, k):
+@jit_inline
+def _sift_down(heap, hpos, key, k):
     n = heap.shape[0]
     g = heap[k]
-    t = ev_t[g]
+    t = key[g]
     while True:
         c = 2 * k + 1
         if c >= n:
             break
-        if c + 1 < n and ev_t[heap[c + 1]] < ev_t[heap[c]]:
+        if c + 1 < n and key[heap[c + 1]] < key[heap[c]]:
             c += 1
         h = heap[c]
-        if ev_t[h] >= t:
+        if key[h] >= t:
             break
         heap[k] = h
         hpos[h] = k
@@ -64,179 +71,217 @@ def _sift_down(heap, hpos, ev_t, k):
     hpos[g] = k
 
 
-@jit
-def _heap_update(heap, hpos, ev_t, g):
-    k = hpos[g]
-    _sift_up(heap, hpos, ev_t, k)
-    _sift_down(heap, hpos, ev_t, hpos[g])
-
-
-@jit
-def build_heap(heap, hpos, ev_t):
-    """Order ``heap`` (a permutation of the grains) by event time."""
-    n = heap.shape[0]
-    for k in range(n):
-        heap[k] = k
-        hpos[k] = k
-    for k in range(n // 2 - 1, -1, -1):
-        _sift_down(heap, hpos, ev_t, k)
+@jit_inline
+def _reschedule(E, g):
+    """Refresh grain g's heap key after its events changed."""
+    E.key[g] = min(E.t[g], E.cr_t[g])
+    _sift_up(E.heap, E.hpos, E.key, E.hpos[g])
+    _sift_down(E.heap, E.hpos, E.key, E.hpos[g])
 
 
 # -- cells ----------------------------------------------------------------------------------------
-@jit
-def _cell_index(c, ncell, periodic):
-    """Linear cell index of the (possibly unwrapped) cell coordinates c, or -1 outside."""
-    idx = 0
-    for d in range(2, -1, -1):
-        cd = c[d]
-        if periodic:
-            cd = cd % ncell[d]
-        elif cd < 0 or cd >= ncell[d]:
-            return -1
-        idx = idx * ncell[d] + cd
-    return idx
+@jit_inline
+def _cell_index(cx, cy, cz, ncell, periodic):
+    """Linear index of the (possibly unwrapped) cell coordinates, or -1 outside the grid."""
+    if periodic:
+        cx, cy, cz = cx % ncell[0], cy % ncell[1], cz % ncell[2]
+    elif cx < 0 or cy < 0 or cz < 0 or cx >= ncell[0] or cy >= ncell[1] or cz >= ncell[2]:
+        return -1
+    return (cz * ncell[1] + cy) * ncell[0] + cx
 
 
-@jit
-def _cell_insert(head, nxt, prv, g, idx):
-    nxt[g] = head[idx]
-    prv[g] = -1
-    if head[idx] >= 0:
-        prv[head[idx]] = g
-    head[idx] = g
+@jit_inline
+def _grain_cell(C, g, periodic):
+    return _cell_index(C.gcell[g, 0], C.gcell[g, 1], C.gcell[g, 2], C.ncell, periodic)
 
 
-@jit
-def _cell_remove(head, nxt, prv, g, idx):
-    if prv[g] >= 0:
-        nxt[prv[g]] = nxt[g]
+@jit_inline
+def _cell_insert(C, g, idx):
+    C.nxt[g] = C.head[idx]
+    C.prv[g] = -1
+    if C.head[idx] >= 0:
+        C.prv[C.head[idx]] = g
+    C.head[idx] = g
+
+
+@jit_inline
+def _cell_remove(C, g, idx):
+    if C.prv[g] >= 0:
+        C.nxt[C.prv[g]] = C.nxt[g]
     else:
-        head[idx] = nxt[g]
-    if nxt[g] >= 0:
-        prv[nxt[g]] = prv[g]
+        C.head[idx] = C.nxt[g]
+    if C.nxt[g] >= 0:
+        C.prv[C.nxt[g]] = C.prv[g]
 
 
 @jit
-def build_cells(pos, gcell, head, nxt, prv, ncell, cell_size, origin, periodic):
+def build_cells(S, C, periodic):
     """Assign every grain to its cell (unwrapped coordinates in a periodic box)."""
-    head[:] = -1
-    n = pos.shape[0]
-    for g in range(n):
+    C.head[:] = -1
+    for g in range(S.pos.shape[0]):
         for d in range(3):
-            c = int(math.floor((pos[g, d] - origin[d]) / cell_size[d]))
+            c = int(np.floor((S.pos[g, d] - C.origin[d]) / C.size[d]))
             if not periodic:
-                c = min(max(c, 0), ncell[d] - 1)
-            gcell[g, d] = c
-        _cell_insert(head, nxt, prv, g, _cell_index(gcell[g], ncell, periodic))
+                c = min(max(c, 0), C.ncell[d] - 1)
+            C.gcell[g, d] = c
+        _cell_insert(C, g, _grain_cell(C, g, periodic))
 
 
-@jit
-def _cell_crossing(pos, vel, t_upd, g, gcell, ncell, cell_size, origin, periodic, t_now):
-    """Time of the next cell-boundary crossing of grain g and its code 2 d + (1 if upwards)."""
+@jit_inline
+def _predict_crossing(S, C, E, g, periodic, t_now):
+    """Next cell-boundary crossing of grain g; code 2 d + (1 if upwards)."""
     best, code = ph.INF, -1
     for d in range(3):
-        v = vel[g, d]
+        v = S.vel[g, d]
         if v > 0.0:
-            if not periodic and gcell[g, d] + 1 >= ncell[d]:
+            if not periodic and C.gcell[g, d] + 1 >= C.ncell[d]:
                 continue
-            bound = origin[d] + (gcell[g, d] + 1) * cell_size[d]
-            up = 1
+            t = S.t_upd[g] + (C.origin[d] + (C.gcell[g, d] + 1) * C.size[d] - S.pos[g, d]) / v
+            if t < best:
+                best, code = t, 2 * d + 1
         elif v < 0.0:
-            if not periodic and gcell[g, d] <= 0:
+            if not periodic and C.gcell[g, d] <= 0:
                 continue
-            bound = origin[d] + gcell[g, d] * cell_size[d]
-            up = 0
-        else:
-            continue
-        t = t_upd[g] + (bound - pos[g, d]) / v
-        if t < best:
-            best, code = t, 2 * d + up
-    return max(best, t_now), code
+            t = S.t_upd[g] + (C.origin[d] + C.gcell[g, d] * C.size[d] - S.pos[g, d]) / v
+            if t < best:
+                best, code = t, 2 * d
+    E.cr_t[g] = max(best, t_now)
+    E.cr_code[g] = code
 
 
 # -- prediction -----------------------------------------------------------------------------------
-@jit
-def predict(g, t_now, pos, vel, t_upd, count, pfrom, geom, params, gcell, head, nxt, ncell,
-            cell_size, origin, periodic, ev_t, ev_type, ev_code, ev_pc):
-    """Find the earliest event of grain g and store it (the heap is updated by the caller)."""
-    radius = params[P_RADIUS]
-    sigma = 2.0 * radius
-    best, code = _cell_crossing(pos, vel, t_upd, g, gcell, ncell, cell_size, origin,
-                                periodic, t_now)
-    kind = ph.EV_CELL
-    partner_count = 0
-    # pairs in the 27 neighbouring cells
-    c = np.empty(3, np.int64)
-    for ox in range(-1, 2):
-        for oy in range(-1, 2):
-            for oz in range(-1, 2):
-                c[0] = gcell[g, 0] + ox
-                c[1] = gcell[g, 1] + oy
-                c[2] = gcell[g, 2] + oz
-                idx = _cell_index(c, ncell, periodic)
-                if idx < 0:
+@jit_inline
+def _wrap(c, n, periodic):
+    """Cell coordinate c folded into [0, n) in a periodic grid (c within one period), or -1."""
+    if c < 0:
+        return c + n if periodic else -1
+    if c >= n:
+        return c - n if periodic else -1
+    return c
+
+
+@jit_inline
+def _scan_pairs(S, C, E, g, t_now, geom, sigma, periodic, x0, x1, y0, y1, z0, z1):
+    """Offer grain g every partner in the cell block [x0, x1] x [y0, y1] x [z0, z1], given as
+    offsets (-1, 0 or 1) from g's cell."""
+    n0, n1, n2 = C.ncell[0], C.ncell[1], C.ncell[2]
+    b0, b1, b2 = C.gcell[g, 0], C.gcell[g, 1], C.gcell[g, 2]
+    if periodic:
+        b0, b1, b2 = b0 % n0, b1 % n1, b2 % n2
+    for oz in range(z0, z1 + 1):
+        cz = _wrap(b2 + oz, n2, periodic)
+        if cz < 0:
+            continue
+        for oy in range(y0, y1 + 1):
+            cy = _wrap(b1 + oy, n1, periodic)
+            if cy < 0:
+                continue
+            row = (cz * n1 + cy) * n0
+            for ox in range(x0, x1 + 1):
+                cx = _wrap(b0 + ox, n0, periodic)
+                if cx < 0:
                     continue
-                k = head[idx]
+                k = C.head[row + cx]
                 while k >= 0:
                     if k != g:
-                        t = ph.pair_contact_time(pos, vel, t_upd, g, k, geom, sigma, t_now)
-                        if t < best:
-                            best, kind, code, partner_count = t, ph.EV_PAIR, k, count[k]
-                    k = nxt[k]
-    if geom[ph.G_KIND] == ph.KIND_CELL:
-        t0 = t_upd[g]
-        t, wk, wc = ph.wall_contact_time(pos[g, 0], pos[g, 1], pos[g, 2], vel[g, 0], vel[g, 1],
-                                         vel[g, 2], t0, geom, radius)
-        if t < best:
-            best, kind, code = t, wk, wc
+                        t = ph.pair_contact_time(S.pos, S.vel, S.t_upd, g, k, geom, sigma, t_now)
+                        if t < E.t[g]:
+                            E.t[g] = t
+                            E.kind[g] = ph.EV_PAIR
+                            E.code[g] = k
+                            E.pc[g] = S.count[k]
+                    k = C.nxt[k]
+
+
+@jit_inline
+def predict(S, C, E, g, t_now, geom, params, periodic):
+    """Find the earliest main event and the next crossing of grain g (heap not updated)."""
+    radius = params[P_RADIUS]
+    E.t[g] = ph.INF
+    E.kind[g] = ph.EV_NONE
+    E.code[g] = -1
+    _scan_pairs(S, C, E, g, t_now, geom, 2.0 * radius, periodic, -1, 1, -1, 1, -1, 1)
+    if not periodic:
+        t0 = S.t_upd[g]
+        t, wk, wc = ph.wall_contact_time(S.pos[g, 0], S.pos[g, 1], S.pos[g, 2], S.vel[g, 0],
+                                         S.vel[g, 1], S.vel[g, 2], t0, geom, radius)
+        if t < E.t[g]:
+            E.t[g], E.kind[g], E.code[g] = t, wk, wc
         for side in range(2):
-            t, progress, found = ph.piston_contact_time(pos[g, 2], vel[g, 2], t0, side,
-                                                         pfrom[g, side], best, geom, radius)
-            pfrom[g, side] = progress
-            if t < best:
-                best, code = t, side
-                kind = ph.EV_PISTON if found else ph.EV_HORIZON
-    ev_t[g] = max(best, t_now)
-    ev_type[g] = kind
-    ev_code[g] = code
-    ev_pc[g] = partner_count
+            t, progress, found = ph.piston_contact_time(S.pos[g, 2], S.vel[g, 2], t0, side,
+                                                         S.pfrom[g, side], E.t[g], geom, radius)
+            S.pfrom[g, side] = progress
+            if t < E.t[g]:
+                E.t[g], E.code[g] = t, side
+                E.kind[g] = ph.EV_PISTON if found else ph.EV_HORIZON
+    E.t[g] = max(E.t[g], t_now)
+    _predict_crossing(S, C, E, g, periodic, t_now)
 
 
-@jit
-def _move(pos, vel, t_upd, g, t):
-    dt = t - t_upd[g]
-    pos[g, 0] += vel[g, 0] * dt
-    pos[g, 1] += vel[g, 1] * dt
-    pos[g, 2] += vel[g, 2] * dt
-    t_upd[g] = t
+@jit_inline
+def _cross(S, C, E, g, t_now, geom, params, periodic):
+    """Move grain g into its next cell and scan the nine cells that entered its neighbourhood."""
+    code = E.cr_code[g]
+    _cell_remove(C, g, _grain_cell(C, g, periodic))
+    d = code >> 1
+    step = 1 if (code & 1) else -1
+    C.gcell[g, d] += step
+    _cell_insert(C, g, _grain_cell(C, g, periodic))
+    lo0, hi0, lo1, hi1, lo2, hi2 = -1, 1, -1, 1, -1, 1
+    if d == 0:
+        lo0 = hi0 = step
+    elif d == 1:
+        lo1 = hi1 = step
+    else:
+        lo2 = hi2 = step
+    before = E.t[g]
+    _scan_pairs(S, C, E, g, t_now, geom, 2.0 * params[P_RADIUS], periodic,
+                lo0, hi0, lo1, hi1, lo2, hi2)
+    if E.t[g] < before:
+        E.t[g] = max(E.t[g], t_now)
+    _predict_crossing(S, C, E, g, periodic, t_now)
 
 
-@jit
-def _touched(g, t, count, t_last, pfrom):
+@jit_inline
+def _move(S, g, t):
+    dt = t - S.t_upd[g]
+    S.pos[g, 0] += S.vel[g, 0] * dt
+    S.pos[g, 1] += S.vel[g, 1] * dt
+    S.pos[g, 2] += S.vel[g, 2] * dt
+    S.t_upd[g] = t
+
+
+@jit_inline
+def _touched(S, g, t):
     """Bookkeeping after grain g's velocity changed at t."""
-    count[g] += 1
-    t_last[g] = t
-    pfrom[g, 0] = t
-    pfrom[g, 1] = t
+    S.count[g] += 1
+    S.t_last[g] = t
+    S.pfrom[g, 0] = t
+    S.pfrom[g, 1] = t
+
+
+@jit_inline
+def _log(log, log_len, t, kind, a, b):
+    if log_len[0] < log.shape[0]:
+        r = log_len[0]
+        log[r, 0], log[r, 1], log[r, 2], log[r, 3] = t, kind, a, b
+        log_len[0] += 1
 
 
 @jit
-def advance(t_end, pos, vel, omega, t_upd, t_last, count, pfrom, geom, params, gcell, head,
-            nxt, prv, ncell, cell_size, origin, periodic, ev_t, ev_type, ev_code, ev_pc, heap,
-            hpos, counters, log, log_len):
+def advance(S, C, E, t_end, geom, params, periodic, counters, log, log_len):
     """Process every event up to ``t_end`` [s]; returns (status, time reached).
 
-    ``log`` (m, 4) float array receives (time, type, i, j) of the first physical events
-    (pair, wall, edge, piston) while ``log_len[0] < m``: it is the trace compared with the
-    oracle; pass a (0, 4) array to log nothing.
+    ``log`` (m, 4) receives (time, type, i, j or wall code) of the first m physical events
+    (pair, wall, edge, piston): the trace compared with the oracle; (0, 4) logs nothing.
     """
     eps, eps_wall = params[P_EPS], params[P_EPS_WALL]
     mu, beta0, radius, tc = params[P_MU], params[P_BETA0], params[P_RADIUS], params[P_TC]
     t_prev = -ph.INF
     still = 0
     while True:
-        g = heap[0]
-        t = ev_t[g]
+        g = E.heap[0]
+        t = E.key[g]
         if t > t_end:
             return STATUS_OK, t_end
         if t > t_prev:
@@ -247,75 +292,68 @@ def advance(t_end, pos, vel, omega, t_upd, t_last, count, pfrom, geom, params, g
             if still > params[P_STALL]:
                 return STATUS_STALLED, t
         counters[C_EVENTS] += 1
-        kind = ev_type[g]
-        code = ev_code[g]
+        if E.cr_t[g] < E.t[g]:
+            counters[C_CELL] += 1
+            _cross(S, C, E, g, t, geom, params, periodic)
+            _reschedule(E, g)
+            continue
+        kind = E.kind[g]
+        code = E.code[g]
         if kind == ph.EV_PAIR:
             k = code
-            if count[k] != ev_pc[g]:
+            if S.count[k] != E.pc[g]:
                 counters[C_STALE] += 1
-                predict(g, t, pos, vel, t_upd, count, pfrom, geom, params, gcell, head, nxt,
-                        ncell, cell_size, origin, periodic, ev_t, ev_type, ev_code, ev_pc)
-                _heap_update(heap, hpos, ev_t, g)
+                predict(S, C, E, g, t, geom, params, periodic)
+                _reschedule(E, g)
                 continue
-            _move(pos, vel, t_upd, g, t)
-            _move(pos, vel, t_upd, k, t)
-            e, elastic = ph.restitution_with_tc(eps, t, t_last[g], t_last[k], tc)
-            nx, ny, nz = ph.pair_normal(pos, g, k, geom)
-            if ph.collide_pair(vel, omega, g, k, nx, ny, nz, e, mu, beta0, radius):
+            _move(S, g, t)
+            _move(S, k, t)
+            e, elastic = ph.restitution_with_tc(eps, t, S.t_last[g], S.t_last[k], tc)
+            nx, ny, nz = ph.pair_normal(S.pos, g, k, geom)
+            if ph.collide_pair(S.vel, S.omega, g, k, nx, ny, nz, e, mu, beta0, radius):
                 counters[C_PAIR] += 1
                 counters[C_TC] += elastic
-                if log_len[0] < log.shape[0]:
-                    r = log_len[0]
-                    log[r, 0], log[r, 1] = t, kind
-                    log[r, 2], log[r, 3] = min(g, k), max(g, k)
-                    log_len[0] += 1
-            _touched(g, t, count, t_last, pfrom)
-            _touched(k, t, count, t_last, pfrom)
-            for h in (g, k):
-                predict(h, t, pos, vel, t_upd, count, pfrom, geom, params, gcell, head, nxt,
-                        ncell, cell_size, origin, periodic, ev_t, ev_type, ev_code, ev_pc)
-                _heap_update(heap, hpos, ev_t, h)
+                _log(log, log_len, t, kind, min(g, k), max(g, k))
+            _touched(S, g, t)
+            _touched(S, k, t)
+            predict(S, C, E, g, t, geom, params, periodic)
+            _reschedule(E, g)
+            predict(S, C, E, k, t, geom, params, periodic)
+            _reschedule(E, k)
             continue
-        if kind == ph.EV_CELL:
-            counters[C_CELL] += 1
-            idx = _cell_index(gcell[g], ncell, periodic)
-            _cell_remove(head, nxt, prv, g, idx)
-            d = code >> 1
-            gcell[g, d] += 1 if (code & 1) else -1
-            _cell_insert(head, nxt, prv, g, _cell_index(gcell[g], ncell, periodic))
-        elif kind == ph.EV_HORIZON:
+        if kind == ph.EV_HORIZON:
             counters[C_HORIZON] += 1
         elif kind == ph.EV_NONE:
             return STATUS_OK, t_end
         else:   # wall, edge or piston
-            _move(pos, vel, t_upd, g, t)
-            e, elastic = ph.restitution_with_tc(eps_wall, t, t_last[g], t_last[g], tc)
+            _move(S, g, t)
+            e, elastic = ph.restitution_with_tc(eps_wall, t, S.t_last[g], S.t_last[g], tc)
             if kind == ph.EV_PISTON:
-                zp, vp = ph.piston_state(t, code, geom)
+                _zp, vp = ph.piston_state(t, code, geom)
                 nz = -1.0 if code == 0 else 1.0
-                hit = ph.collide_wall(vel, omega, g, 0.0, 0.0, nz, vp, e, mu, beta0, radius)
+                hit = ph.collide_wall(S.vel, S.omega, g, 0.0, 0.0, nz, vp, e, mu, beta0, radius)
                 counters[C_PISTON] += hit
             else:
-                nx, ny, nz = ph.wall_normal(pos[g, 0], pos[g, 1], pos[g, 2], kind, code, geom)
-                hit = ph.collide_wall(vel, omega, g, nx, ny, nz, 0.0, e, mu, beta0, radius)
+                nx, ny, nz = ph.wall_normal(S.pos[g, 0], S.pos[g, 1], S.pos[g, 2], kind, code,
+                                            geom)
+                hit = ph.collide_wall(S.vel, S.omega, g, nx, ny, nz, 0.0, e, mu, beta0, radius)
                 counters[C_WALL if kind == ph.EV_WALL else C_EDGE] += hit
             if hit:
                 counters[C_TC] += elastic
-                if log_len[0] < log.shape[0]:
-                    r = log_len[0]
-                    log[r, 0], log[r, 1], log[r, 2], log[r, 3] = t, kind, g, code
-                    log_len[0] += 1
-            _touched(g, t, count, t_last, pfrom)
-        predict(g, t, pos, vel, t_upd, count, pfrom, geom, params, gcell, head, nxt, ncell,
-                cell_size, origin, periodic, ev_t, ev_type, ev_code, ev_pc)
-        _heap_update(heap, hpos, ev_t, g)
+                _log(log, log_len, t, kind, g, code)
+            _touched(S, g, t)
+        predict(S, C, E, g, t, geom, params, periodic)
+        _reschedule(E, g)
 
 
 @jit
-def predict_all(t_now, pos, vel, t_upd, count, pfrom, geom, params, gcell, head, nxt, ncell,
-                cell_size, origin, periodic, ev_t, ev_type, ev_code, ev_pc, heap, hpos):
-    """Predict every grain's event and build the heap."""
-    for g in range(pos.shape[0]):
-        predict(g, t_now, pos, vel, t_upd, count, pfrom, geom, params, gcell, head, nxt, ncell,
-                cell_size, origin, periodic, ev_t, ev_type, ev_code, ev_pc)
-    build_heap(heap, hpos, ev_t)
+def predict_all(S, C, E, t_now, geom, params, periodic):
+    """Predict every grain's events and build the heap."""
+    n = S.pos.shape[0]
+    for g in range(n):
+        predict(S, C, E, g, t_now, geom, params, periodic)
+        E.key[g] = min(E.t[g], E.cr_t[g])
+        E.heap[g] = g
+        E.hpos[g] = g
+    for k in range(n // 2 - 1, -1, -1):
+        _sift_down(E.heap, E.hpos, E.key, k)

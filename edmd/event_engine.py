@@ -46,6 +46,8 @@ class EventEngine:
         State at ``time`` [s] (or, with ``update_times``, the lazy positions at those times).
     log_size : int
         Number of physical events (time, type, i, j) to record in :attr:`logged_events`.
+    cell_factor : float
+        Width of the cells in grain diameters (>= 1).
     stall_events : int
         Consecutive events without the clock moving after which :meth:`advance` raises
         :class:`StalledRunError`.
@@ -55,8 +57,11 @@ class EventEngine:
 
     def __init__(self, container, grains, positions, velocities, angular_velocities=None,
                  time=0.0, log_size=0, update_times=None, piston_progress=None,
-                 last_collision=None, stall_events=k.STALL_EVENTS):
+                 last_collision=None, stall_events=k.STALL_EVENTS, cell_factor=1.0):
         n = grains.n_grains
+        if not cell_factor >= 1.0:
+            raise ValueError(f"cell_factor={cell_factor!r} must be >= 1 (cells of one diameter)")
+        self.cell_factor = float(cell_factor)
         self.container, self.grains = container, grains
         self.geom = container.kernel_array()
         self.params = kernel_params(grains, container, stall_events)
@@ -75,47 +80,38 @@ class EventEngine:
         self.counters = np.zeros(k.C_SIZE, np.int64)
         self.event_log = np.zeros((log_size, 4))
         self._log_len = np.zeros(1, np.int64)
-        self._setup_cells()
-        self.ev_t = np.empty(n)
-        self.ev_type = np.empty(n, np.int64)
-        self.ev_code = np.empty(n, np.int64)
-        self.ev_pc = np.empty(n, np.int64)
-        self.heap = np.empty(n, np.int64)
-        self.hpos = np.empty(n, np.int64)
-        k.predict_all(self.time, self.pos, self.vel, self.t_upd, self.count, self.pfrom,
-                      self.geom, self.params, self.gcell, self.head, self.nxt, self.ncell,
-                      self.cell_size, self.origin, self.periodic, self.ev_t, self.ev_type,
-                      self.ev_code, self.ev_pc, self.heap, self.hpos)
+        self.S = k.GrainArrays(self.pos, self.vel, self.omega, self.t_upd, self.t_last,
+                               self.count, self.pfrom)
+        self.periodic = bool(self.geom[ph.G_KIND] == ph.KIND_BOX)
+        self.C = self._make_cells()
+        k.build_cells(self.S, self.C, self.periodic)
+        self.E = k.EventArrays(np.empty(n), np.empty(n, np.int64), np.empty(n, np.int64),
+                               np.empty(n, np.int64), np.empty(n), np.empty(n, np.int64),
+                               np.empty(n), np.empty(n, np.int64), np.empty(n, np.int64))
+        k.predict_all(self.S, self.C, self.E, self.time, self.geom, self.params, self.periodic)
 
-    def _setup_cells(self):
-        g, sigma = self.geom, 2 * self.grains.radius
-        self.periodic = g[ph.G_KIND] == ph.KIND_BOX
+    def _make_cells(self) -> k.CellArrays:
+        """Cells at least one diameter wide covering the container's largest extent."""
+        g, sigma, n = self.geom, 2 * self.grains.radius, self.pos.shape[0]
         lo = np.array([0.0, 0.0, g[ph.G_ZMIN]])
         ext = np.array([g[ph.G_LX], g[ph.G_LY], g[ph.G_ZMAX] - g[ph.G_ZMIN]])
-        self.ncell = np.maximum(np.floor(ext / sigma).astype(np.int64), 1)
-        self.cell_size = ext / self.ncell
-        self.origin = lo
-        n = self.pos.shape[0]
-        self.gcell = np.empty((n, 3), np.int64)
-        self.head = np.empty(int(np.prod(self.ncell)), np.int64)
-        self.nxt = np.empty(n, np.int64)
-        self.prv = np.empty(n, np.int64)
-        k.build_cells(self.pos, self.gcell, self.head, self.nxt, self.prv, self.ncell,
-                      self.cell_size, self.origin, self.periodic)
+        ncell = np.maximum(np.floor(ext / (self.cell_factor * sigma)).astype(np.int64), 1)
+        if self.periodic:
+            ncell = np.maximum(ncell, 5)
+            if np.any(ext / ncell < sigma):
+                raise ValueError(f"length={g[ph.G_LX]!r} must be >= five grain diameters")
+        return k.CellArrays(np.empty((n, 3), np.int64), np.empty(int(np.prod(ncell)), np.int64),
+                            np.empty(n, np.int64), np.empty(n, np.int64), ncell, ext / ncell, lo)
 
     def advance(self, t_end: float) -> None:
         """Process every event up to ``t_end`` [s] and stop the clock there."""
-        status, t = k.advance(float(t_end), self.pos, self.vel, self.omega, self.t_upd,
-                              self.t_last, self.count, self.pfrom, self.geom, self.params,
-                              self.gcell, self.head, self.nxt, self.prv, self.ncell,
-                              self.cell_size, self.origin, self.periodic, self.ev_t,
-                              self.ev_type, self.ev_code, self.ev_pc, self.heap, self.hpos,
-                              self.counters, self.event_log, self._log_len)
+        status, t = k.advance(self.S, self.C, self.E, float(t_end), self.geom, self.params,
+                              self.periodic, self.counters, self.event_log, self._log_len)
         if status == k.STATUS_STALLED:
-            g = int(self.heap[0])
+            g = int(self.E.heap[0])
             raise StalledRunError(
-                f"run stalled at t = {t:.9g} s: {int(self.params[k.P_STALL])} events without the clock "
-                f"moving (grain {g}, event '{ph.EVENT_NAMES[self.ev_type[g]]}')")
+                f"run stalled at t = {t:.9g} s: {int(self.params[k.P_STALL])} events without "
+                f"the clock moving (grain {g}, event '{ph.EVENT_NAMES[self.E.kind[g]]}')")
         self.time = float(t_end)
 
     # -- state at self.time ---------------------------------------------------------------------

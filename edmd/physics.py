@@ -31,10 +31,13 @@ PISTON_MAX_ITERATIONS = 64
 WALL_SLACK = 1e-12
 
 INF = math.inf
-jit = nb.njit(cache=True, fastmath=False)
+jit = nb.njit(cache=True)
+#: Small hot functions are inlined at numba-IR level, so that the reference counting of the
+#: arrays they take is pruned inside the caller instead of paid at every call.
+jit_inline = nb.njit(cache=True, inline="always")
 
 
-@jit
+@jit_inline
 def sphere_contact_time(c, b, a):
     """First time [s] at which |r + v t| reaches the contact distance.
 
@@ -53,7 +56,7 @@ def sphere_contact_time(c, b, a):
     return c / (-b + math.sqrt(disc))
 
 
-@jit
+@jit_inline
 def pair_contact_time(pos, vel, t_upd, i, j, geom, sigma, t_image):
     """Absolute time [s] of the next contact of grains i and j (centres ``sigma`` [m] apart).
 
@@ -65,25 +68,33 @@ def pair_contact_time(pos, vel, t_upd, i, j, geom, sigma, t_image):
     t_ref = max(t_upd[i], t_upd[j])
     dti = t_ref - t_upd[i]
     dtj = t_ref - t_upd[j]
-    dx = (pos[j, 0] + vel[j, 0] * dtj) - (pos[i, 0] + vel[i, 0] * dti)
-    dy = (pos[j, 1] + vel[j, 1] * dtj) - (pos[i, 1] + vel[i, 1] * dti)
-    dz = (pos[j, 2] + vel[j, 2] * dtj) - (pos[i, 2] + vel[i, 2] * dti)
     dvx = vel[j, 0] - vel[i, 0]
     dvy = vel[j, 1] - vel[i, 1]
     dvz = vel[j, 2] - vel[i, 2]
+    dx = (pos[j, 0] + vel[j, 0] * dtj) - (pos[i, 0] + vel[i, 0] * dti)
+    dy = (pos[j, 1] + vel[j, 1] * dtj) - (pos[i, 1] + vel[i, 1] * dti)
+    dz = (pos[j, 2] + vel[j, 2] * dtj) - (pos[i, 2] + vel[i, 2] * dti)
     if geom[G_KIND] == KIND_BOX:
         box = geom[G_LX]
         s = t_image - t_ref
-        dx -= box * np.rint((dx + dvx * s) / box)
-        dy -= box * np.rint((dy + dvy * s) / box)
-        dz -= box * np.rint((dz + dvz * s) / box)
-    dt = sphere_contact_time(dx * dx + dy * dy + dz * dz - sigma * sigma,
-                             dx * dvx + dy * dvy + dz * dvz,
+        dx -= box * _nearest_image((dx + dvx * s) / box)
+        dy -= box * _nearest_image((dy + dvy * s) / box)
+        dz -= box * _nearest_image((dz + dvz * s) / box)
+    b = dx * dvx + dy * dvy + dz * dvz
+    if b >= 0.0:
+        return INF
+    dt = sphere_contact_time(dx * dx + dy * dy + dz * dz - sigma * sigma, b,
                              dvx * dvx + dvy * dvy + dvz * dvz)
     return t_ref + dt
 
 
-@jit
+@jit_inline
+def _nearest_image(u):
+    """Nearest integer of u (a separation in box lengths)."""
+    return math.floor(u + 0.5)
+
+
+@jit_inline
 def pair_normal(pos, i, j, geom):
     """Unit vector from grain i to grain j (grains at a common time), minimum image in a box."""
     dx = pos[j, 0] - pos[i, 0]
@@ -91,14 +102,14 @@ def pair_normal(pos, i, j, geom):
     dz = pos[j, 2] - pos[i, 2]
     if geom[G_KIND] == KIND_BOX:
         box = geom[G_LX]
-        dx -= box * np.rint(dx / box)
-        dy -= box * np.rint(dy / box)
-        dz -= box * np.rint(dz / box)
+        dx -= box * _nearest_image(dx / box)
+        dy -= box * _nearest_image(dy / box)
+        dz -= box * _nearest_image(dz / box)
     r = math.sqrt(dx * dx + dy * dy + dz * dz)
     return dx / r, dy / r, dz / r
 
 
-@jit
+@jit_inline
 def _tangential_factor(mu, beta0, eps, gn, gt):
     """(1 + beta) of Walton's rule: sticking (beta0) or sliding (Coulomb) contact."""
     if mu <= 0.0 or gt <= 0.0:
@@ -108,7 +119,7 @@ def _tangential_factor(mu, beta0, eps, gn, gt):
     return 1.0 + beta
 
 
-@jit
+@jit_inline
 def collide_pair(vel, omega, i, j, nx, ny, nz, eps, mu, beta0, radius):
     """Binary collision of equal spheres i and j with unit normal n from i to j.
 
@@ -161,7 +172,7 @@ def collide_pair(vel, omega, i, j, nx, ny, nz, eps, mu, beta0, radius):
     return True
 
 
-@jit
+@jit_inline
 def collide_wall(vel, omega, i, nx, ny, nz, wall_vz, eps, mu, beta0, radius):
     """Collision of grain i with an infinitely massive wall; n points from the grain to the wall.
 
@@ -199,7 +210,7 @@ def collide_wall(vel, omega, i, nx, ny, nz, wall_vz, eps, mu, beta0, radius):
 
 
 # -- pistons -----------------------------------------------------------------------------------
-@jit
+@jit_inline
 def piston_state(t, side, geom):
     """Position [m] and velocity [m/s] of the bottom (side 0) or top (side 1) piston at t [s]."""
     half = 0.5 * geom[G_LZ]
@@ -214,7 +225,7 @@ def piston_state(t, side, geom):
     return half - s, -c
 
 
-@jit
+@jit_inline
 def _piston_gap(t, z0, vz, t0, side, geom, radius):
     """Gap f(t) [m] between grain surface and piston and its rate f'(t) [m/s]."""
     zp, vp = piston_state(t, side, geom)
@@ -224,7 +235,7 @@ def _piston_gap(t, z0, vz, t0, side, geom, radius):
     return zp - z - radius, vp - vz
 
 
-@jit
+@jit_inline
 def piston_contact_time(z0, vz, t0, side, t_from, horizon, geom, radius):
     """Next contact of a grain (lazy state z0, vz at t0) with a piston, not before ``t_from``.
 
@@ -274,7 +285,7 @@ def piston_contact_time(z0, vz, t0, side, t_from, horizon, geom, radius):
 
 
 # -- side walls, partition faces and partition end edges -------------------------------------
-@jit
+@jit_inline
 def _plane_hit(x0, vx, z0, vz, t0, n_planes, spacing, half_h, radius):
     """Next face hit along one axis: planes at j * spacing, j = 0..n_planes (outer ones full).
 
@@ -299,7 +310,7 @@ def _plane_hit(x0, vx, z0, vz, t0, n_planes, spacing, half_h, radius):
         j += step
 
 
-@jit
+@jit_inline
 def _edge_hit(x0, vx, z0, vz, t0, n_planes, spacing, half_h, radius):
     """Next hit of an end edge (lines x = j spacing, z = +-half_h, 0 < j < n_planes).
 
@@ -317,7 +328,7 @@ def _edge_hit(x0, vx, z0, vz, t0, n_planes, spacing, half_h, radius):
     return t0 + best, code
 
 
-@jit
+@jit_inline
 def wall_contact_time(x, y, z, vx, vy, vz, t0, geom, radius):
     """Next contact with a side wall, partition face or partition edge (not the pistons).
 
@@ -348,7 +359,7 @@ def wall_contact_time(x, y, z, vx, vy, vz, t0, geom, radius):
     return best, kind, code
 
 
-@jit
+@jit_inline
 def wall_normal(x, y, z, kind, code, geom):
     """Unit normal from a grain at (x, y, z) towards the wall or edge ``code`` it touches."""
     kx, ky = int(geom[G_KX]), int(geom[G_KY])
@@ -376,7 +387,7 @@ def wall_normal(x, y, z, kind, code, geom):
     return 0.0, dy / r, dz / r
 
 
-@jit
+@jit_inline
 def restitution_with_tc(eps, t, t_last_a, t_last_b, tc):
     """The TC rule: the collision at t is elastic if a partner collided less than tc ago."""
     if t - t_last_a < tc or t - t_last_b < tc:

@@ -7,10 +7,12 @@
 """
 from .event_engine import EventEngine, StalledRunError
 from .geometry import PeriodicBox, SpaceGrainsCell
+from .io import RunFileError, export_xyz, load, read_run_file
 from .params import Grains, SoftContact
 from .run import Run
 from .simulation import Simulation
 
 __version__ = "0.1.0"
-__all__ = ["EventEngine", "Grains", "PeriodicBox", "Run", "Simulation", "SoftContact",
-           "SpaceGrainsCell", "StalledRunError", "__version__"]
+__all__ = ["EventEngine", "Grains", "PeriodicBox", "Run", "RunFileError", "Simulation",
+           "SoftContact", "SpaceGrainsCell", "StalledRunError", "__version__", "export_xyz",
+           "load", "read_run_file"]

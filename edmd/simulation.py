@@ -75,8 +75,127 @@ class Simulation:
                           ("angular_velocities", angular_velocities)):
             if arr is not None and np.shape(arr) != (n, 3):
                 raise ValueError(f"{name} has shape {np.shape(arr)}: it must be ({n}, 3)")
+        self.engine_options = dict(engine_options or {})
+        self.initial_fillings = None if fillings is None else tuple(int(x) for x in fillings)
         self.engine = cls(container, grains, positions, velocities, angular_velocities,
-                          time=time, **(engine_options or {}))
+                          time=time, **self.engine_options)
+
+    @classmethod
+    def from_parameters(cls, parameters, *, seed=None) -> "Simulation":
+        """A simulation from plain named parameters (SI), as a sweep or the command line gives.
+
+        Parameters
+        ----------
+        parameters : mapping
+            Fields of :class:`Grains` (``n_grains`` required) and of the container
+            (:class:`SpaceGrainsCell`, or :class:`PeriodicBox` with ``container="box"``), plus
+            ``engine`` (name), ``engine_options`` (dict) and ``fillings`` (K integers).
+        seed : int, optional
+            Seed of the initial state.
+        """
+        params = dict(parameters)
+        kind = params.pop("container", "cell")
+        containers = {"cell": SpaceGrainsCell, "box": PeriodicBox}
+        if kind not in containers:
+            raise ValueError(f"container={kind!r} must be 'cell' or 'box'")
+        ccls = containers[kind]
+        engine = params.pop("engine", "event")
+        engine_options = params.pop("engine_options", None)
+        fillings = params.pop("fillings", None)
+        c_names = {f.name for f in dataclasses.fields(ccls)}
+        g_names = {f.name for f in dataclasses.fields(Grains)}
+        unknown = sorted(set(params) - c_names - g_names)
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {unknown}: allowed are {sorted(c_names | g_names)}"
+                             " and container, engine, engine_options, fillings")
+        if "compartments" in params:
+            params["compartments"] = tuple(params["compartments"])
+        container = ccls(**{k: v for k, v in params.items() if k in c_names})
+        grains = Grains(**{k: v for k, v in params.items() if k in g_names})
+        return cls(container, grains, seed=seed, engine=engine, fillings=fillings,
+                   engine_options=engine_options)
+
+    @classmethod
+    def from_file(cls, path) -> "Simulation":
+        """The simulation of a run file, restored at its checkpoint (engine state and RNG)."""
+        from .io import read_run_file
+        return cls._from_record(read_run_file(path), path)
+
+    @classmethod
+    def _from_record(cls, rf, path) -> "Simulation":
+        from .io import RunFileError, generator_from_state
+        c = rf.checkpoint
+        if c is None:
+            raise RunFileError(f"{path}: the file holds no checkpoint to resume from")
+        sim = cls.__new__(cls)
+        sim.container, sim.grains, sim.seed = rf.container, rf.grains, rf.seed
+        sim.rng = generator_from_state(c.rng_state)
+        sim.engine_options = dict(rf.engine_options)
+        sim.initial_fillings = rf.initial_fillings
+        try:
+            sim.engine = _engine_class(c.engine)(rf.container, rf.grains, **c.state,
+                                                 **sim.engine_options)
+        except TypeError as exc:
+            raise RunFileError(f"{path}: the checkpoint does not fit engine {c.engine!r}: "
+                               f"{exc}") from None
+        sim.engine.counters[:] = c.counters
+        return sim
+
+    @classmethod
+    def resume(cls, path, *, n_periods=None, progress=None, callback=None) -> Run:
+        """Continue the recording of a run file from its checkpoint, writing to the same file.
+
+        A run killed at any moment and resumed gives exactly the samples of an uninterrupted
+        run with the same checkpoint schedule (every checkpoint rebuilds the engine from the
+        state it writes, in both cases).
+
+        Parameters
+        ----------
+        path : str or Path
+            The run file.
+        n_periods : int, optional
+            New total number of periods of the recording (default: the one it was started with;
+            a larger value extends a complete run).
+        progress, callback
+            As in :meth:`run`.
+
+        Returns
+        -------
+        Run
+            The whole recording, from its first sample.
+        """
+        from .io import read_run_file
+        rf = read_run_file(path)
+        if n_periods is not None:
+            if not (isinstance(n_periods, (int, np.integer)) and n_periods >= rf.periods_done):
+                raise ValueError(f"n_periods={n_periods!r} must be an integer >= the "
+                                 f"{rf.periods_done} periods already recorded")
+            rf.n_periods = int(n_periods)
+        remaining = rf.n_periods - rf.periods_done
+        if remaining == 0 and rf.complete:
+            return rf.run
+        sim = cls._from_record(rf, path)
+        return sim._run(remaining, None, progress, callback, path, rf.checkpoint_every,
+                        rf.snapshot_every, rf)
+
+    def stop_drive(self) -> None:
+        """Stop the pistons now, at a period boundary: they rest at their mean positions from
+        :attr:`time` on (the paper's Fig. 1). The engine is rebuilt from its state."""
+        period = getattr(self.container, "period", None)
+        if period is None:
+            raise ValueError("stop_drive needs a driven cell (SpaceGrainsCell)")
+        k = round(self.time / period)
+        if abs(self.time - k * period) > 1e-9 * period:
+            raise ValueError(f"stop_drive needs a period boundary (time={self.time} s)")
+        self.container = dataclasses.replace(self.container, drive_stop=k * period)
+        self._rebuild_engine()
+
+    def _rebuild_engine(self) -> None:
+        """Rebuild the engine from its own :meth:`state` (keeping its counters)."""
+        counters = self.engine.counters.copy()
+        self.engine = type(self.engine)(self.container, self.grains, **self.engine.state(),
+                                        **self.engine_options)
+        self.engine.counters[:] = counters
 
     # -- state -----------------------------------------------------------------------------------
     @property
@@ -145,37 +264,131 @@ class Simulation:
         k = np.arange(math.floor(t0 / period + 1e-9) + 1, math.floor(t_end / period + 1e-9) + 1)
         return k * period, t_end
 
-    def run(self, n_periods=None, *, duration=None, progress=None, callback=None) -> Run:
+    def run(self, n_periods=None, *, duration=None, progress=None, callback=None, out=None,
+            checkpoint_every=0, snapshot_every=0) -> Run:
         """Advance by ``n_periods`` drive periods or by ``duration`` [s], sampling at every
         period boundary (a box samples only at the end).
 
-        ``progress``: show a progress bar (default: when stderr is a terminal). ``callback``:
-        called as ``callback(simulation, sample_index)`` after every sample.
+        Parameters
+        ----------
+        n_periods : int, optional
+            Periods to run (driven cell; the start must be a period boundary).
+        duration : float, optional [s]
+            Time to run instead (a box, or a cell between arbitrary times).
+        progress : bool, optional
+            Show a progress bar with events/s and ETA (default: when stderr is a terminal).
+        callback : callable, optional
+            Called as ``callback(simulation, sample_index)`` after every sample (and after the
+            checkpoint of that sample, if any).
+        out : str or Path, optional
+            Run file to record into (see :mod:`edmd.io`). With ``n_periods`` it is written at
+            the start, at every checkpoint and at the end; with ``duration`` at the end only.
+        checkpoint_every : int
+            Write the run and the full engine state every this many periods (global period
+            index; 0: only at the start and the end). Each checkpoint rebuilds the engine from
+            the state written, so that a resumed run repeats the uninterrupted one exactly.
+        snapshot_every : int
+            Store positions and velocities every this many periods (0: never).
         """
+        return self._run(n_periods, duration, progress, callback, out, checkpoint_every,
+                         snapshot_every, None)
+
+    def _record(self, path, rf, run, complete) -> None:
+        """Write ``run`` and, when the clock is at its last sample, the checkpoint."""
+        from .io import Checkpoint, write_run_file
+        period = getattr(self.container, "period", None)
+        rf.container, rf.run, rf.complete = self.container, run, complete
+        rf.checkpoint = None if self.time != run.times[-1] else Checkpoint(time=self.time, engine=self.engine.name,
+                                   period_index=round(self.time / period) if period else 0,
+                                   state=self.engine.state(), counters=self.engine.counters.copy(),
+                                   rng_state=self.rng.bit_generator.state)
+        write_run_file(path, rf)
+
+    def _run(self, n_periods, duration, progress, callback, out, checkpoint_every,
+             snapshot_every, prior) -> Run:
+        from .io import RunFile, Snapshots
         samples, t_end = self._sample_times(n_periods, duration)
+        for name, every in (("checkpoint_every", checkpoint_every),
+                            ("snapshot_every", snapshot_every)):
+            if not (isinstance(every, (int, np.integer)) and every >= 0):
+                raise ValueError(f"{name}={every!r} must be an integer >= 0 [periods]")
+            if every and n_periods is None:
+                raise ValueError(f"{name} needs n_periods (a driven cell)")
+            if every and out is None:
+                raise ValueError(f"{name} needs a run file (out=...)")
         K = self.container.n_compartments
-        fillings = np.empty((len(samples) + 1, K), np.int64)
-        transitions = np.empty((len(samples), K, K), np.int64)
-        energy = np.empty(len(samples) + 1)
-        times = np.concatenate([[self.time], samples])
+        S = len(samples)
+        P = 0 if prior is None else prior.periods_done
+        fillings = np.empty((P + S + 1, K), np.int64)
+        transitions = np.empty((P + S, K, K), np.int64)
+        energy = np.empty(P + S + 1)
+        times = np.empty(P + S + 1)
         comp = self.compartments()
-        fillings[0] = np.bincount(comp, minlength=K)
-        energy[0] = self.kinetic_energy()
+        if prior is not None:
+            r = prior.run
+            fillings[:P + 1], transitions[:P] = r.fillings, r.transitions
+            energy[:P + 1], times[:P + 1] = r.kinetic_energy, r.times
+            prior_stats = r.stats
+        else:
+            fillings[0] = np.bincount(comp, minlength=K)
+            energy[0], times[0] = self.kinetic_energy(), self.time
+            prior_stats = {}
+        times[P + 1:] = samples
         before = dict(self.engine.stats)
+        period = getattr(self.container, "period", None)
+        rf = prior
+        if out is not None and prior is None:
+            rf = RunFile(container=self.container, grains=self.grains, engine=self.engine.name,
+                         run=None, snapshots=Snapshots.empty(self.grains.n_grains),
+                         engine_options=self.engine_options,
+                         seed=self.seed if isinstance(self.seed, (int, np.integer)) else None,
+                         n_periods=S if n_periods is not None else 0,
+                         start_period=round(self.time / period) if period else 0,
+                         checkpoint_every=checkpoint_every, snapshot_every=snapshot_every,
+                         initial_fillings=self.initial_fillings)
+        wall0 = _time.perf_counter()
+
+        def result(rows, t_now):
+            wall = _time.perf_counter() - wall0
+            after = self.engine.stats
+            stats = {key: prior_stats.get(key, 0) + after[key] - before[key] for key in after}
+            stats["wall_time_s"] = prior_stats.get("wall_time_s", 0.0) + wall
+            stats["events_per_s"] = (stats["events"] / stats["wall_time_s"]
+                                     if stats["wall_time_s"] > 0 else float("nan"))
+            stats["simulated_time_s"] = float(t_now - times[0])
+            return Run(fillings=fillings[:rows].copy(), transitions=transitions[:rows - 1].copy(),
+                       times=times[:rows].copy(), stats=stats,
+                       kinetic_energy=energy[:rows].copy(), metadata=self.metadata())
+
+        def snapshot():
+            if snapshot_every and round(self.time / period) % snapshot_every == 0:
+                rf.snapshots.append(round(self.time / period), self.time, self.positions,
+                                    self.engine.velocities)
+
+        if out is not None and n_periods is not None:
+            if prior is None:
+                snapshot()
+                self._record(out, rf, result(P + 1, times[P]), False)
+                self._rebuild_engine()
         if progress is None:
             progress = sys.stderr.isatty()
         bar = None
-        if progress and len(samples):
+        if progress and S:
             from tqdm import tqdm
-            bar = tqdm(total=len(samples), unit="T", dynamic_ncols=True)
-        wall0 = _time.perf_counter()
+            bar = tqdm(total=P + S, initial=P, unit="T", dynamic_ncols=True)
         for s, t in enumerate(samples):
             self.engine.advance(t)
             new = self.compartments()
-            fillings[s + 1] = np.bincount(new, minlength=K)
-            transitions[s] = transition_counts(comp, new, K)
-            energy[s + 1] = self.kinetic_energy()
+            row = P + s + 1
+            fillings[row] = np.bincount(new, minlength=K)
+            transitions[row - 1] = transition_counts(comp, new, K)
+            energy[row] = self.kinetic_energy()
             comp = new
+            if out is not None and n_periods is not None:
+                snapshot()
+                if s + 1 < S and checkpoint_every and round(t / period) % checkpoint_every == 0:
+                    self._record(out, rf, result(row + 1, t), False)
+                    self._rebuild_engine()
             if bar is not None:
                 ev = self.engine.stats["events"] - before["events"]
                 bar.set_postfix(events_per_s=f"{ev / max(_time.perf_counter() - wall0, 1e-9):.3g}")
@@ -186,11 +399,7 @@ class Simulation:
             self.engine.advance(t_end)
         if bar is not None:
             bar.close()
-        wall = _time.perf_counter() - wall0
-        after = self.engine.stats
-        stats = {key: after[key] - before[key] for key in after}
-        stats["wall_time_s"] = wall
-        stats["events_per_s"] = stats["events"] / wall if wall > 0 else float("nan")
-        stats["simulated_time_s"] = float(t_end - times[0])
-        return Run(fillings=fillings, transitions=transitions, times=times, stats=stats,
-                   kinetic_energy=energy, metadata=self.metadata())
+        run = result(P + S + 1, t_end)
+        if out is not None:
+            self._record(out, rf, run, True)
+        return run

@@ -1,0 +1,562 @@
+"""Run files (HDF5): the run, its parameters, its latest checkpoint and snapshots.
+
+One file holds one recording and is rewritten atomically (write ``<path>.tmp`` in the same
+folder, flush, fsync, ``os.replace``) at every checkpoint, so a file on disk is always a
+complete, consistent one. Layout (``SCHEMA_VERSION`` 1)::
+
+    /                       attrs: format, schema_version, complete, checksum (sha256)
+    /h5md                   attrs: version = (1, 1); /h5md/author, /h5md/creator (name, version)
+    /parameters             attrs: container_type, engine, seed, package_version, n_periods,
+                                   start_period, checkpoint_every, snapshot_every, initial_fillings
+    /parameters/container   attrs: the container's fields [SI]
+    /parameters/grains      attrs: the Grains fields [SI]
+    /parameters/engine_options attrs: extra engine arguments
+    /run                    datasets: fillings (S+1, K), transitions (S, K, K), times (S+1,) [s],
+                                      kinetic_energy (S+1,) [J]
+    /run/stats, /run/metadata  attrs: Run.stats, Run.metadata
+    /checkpoint             attrs: time [s], period_index, engine, rng_state (JSON text)
+                            datasets: counters and every array of ``engine.state()``
+    /particles/all/box      attrs: dimension, boundary; dataset edges [m]
+    /particles/all/{position,velocity}/{step,time,value}   H5MD time series [m, m/s]
+
+Every attribute is a plain number, string or numeric array (``None`` is an empty
+attribute); nothing is pickled or evaluated on load. The checksum covers every dataset, so a
+corrupt, truncated or half-written file raises :class:`RunFileError` rather than being used.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .geometry import PeriodicBox, SpaceGrainsCell
+from .params import Grains
+from .run import Run
+
+SCHEMA_VERSION = 1
+FORMAT = "granular-demon run"
+_CONTAINERS = {"SpaceGrainsCell": SpaceGrainsCell, "PeriodicBox": PeriodicBox}
+_BIT_GENERATORS = ("PCG64", "PCG64DXSM", "Philox", "SFC64")
+_RUN_DATASETS = ("fillings", "transitions", "times", "kinetic_energy")
+
+
+class RunFileError(ValueError):
+    """A run file that is missing, unreadable, truncated, corrupt or of another schema."""
+
+
+# -- plain attribute values ----------------------------------------------------------------------
+def _to_attr(name, value):
+    if value is None:
+        return h5py.Empty("f8")
+    if isinstance(value, (bool, np.bool_, str)):
+        return value
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return value
+    if isinstance(value, (tuple, list, np.ndarray)):
+        arr = np.asarray(value)
+        if arr.dtype.kind in "biuf":
+            return arr
+    raise ValueError(f"{name}={value!r} is not a plain value: it must be None, a number, "
+                     "a string or a sequence of numbers")
+
+
+def _from_attr(value):
+    if isinstance(value, h5py.Empty):
+        return None
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, np.ndarray):
+        return tuple(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _write_attrs(group, values: dict) -> None:
+    for key, value in values.items():
+        group.attrs[key] = _to_attr(key, value)
+
+
+def _read_attrs(group) -> dict:
+    return {key: _from_attr(group.attrs[key]) for key in group.attrs}
+
+
+def _dataclass_from_attrs(cls, values: dict, where: str):
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = set(values) - names
+    if unknown:
+        raise RunFileError(f"{where}: unknown fields {sorted(unknown)} for {cls.__name__}")
+    kwargs = {k: (tuple(int(x) for x in v) if isinstance(v, tuple) else v)
+              for k, v in values.items()}
+    return cls(**kwargs)
+
+
+# -- the record -------------------------------------------------------------------------------------
+@dataclass(eq=False)
+class Checkpoint:
+    """The full engine state at a period boundary.
+
+    Attributes
+    ----------
+    time : float [s]
+        Clock of the state.
+    period_index : int
+        ``round(time / period)`` (0 for a box).
+    engine : str
+        Engine name ("event", "soft", ...).
+    state : dict
+        Keyword arguments that rebuild the engine (arrays, plus ``time``).
+    counters : int array
+        The engine's cumulative event counters.
+    rng_state : dict
+        ``numpy.random.Generator.bit_generator.state`` of the simulation's generator.
+    """
+
+    time: float
+    period_index: int
+    engine: str
+    state: dict
+    counters: np.ndarray
+    rng_state: dict
+
+
+@dataclass(eq=False)
+class Snapshots:
+    """Grain positions and velocities at some period boundaries.
+
+    Attributes
+    ----------
+    step : int array (F,)
+        Period index of each frame.
+    time : float array (F,) [s]
+    position : float array (F, n, 3) [m]
+    velocity : float array (F, n, 3) [m/s]
+    """
+
+    step: np.ndarray
+    time: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+
+    @classmethod
+    def empty(cls, n_grains: int) -> "Snapshots":
+        """No frame yet."""
+        return cls(np.empty(0, np.int64), np.empty(0), np.empty((0, n_grains, 3)),
+                   np.empty((0, n_grains, 3)))
+
+    def append(self, step: int, time: float, position, velocity) -> None:
+        """Add one frame."""
+        self.step = np.append(self.step, np.int64(step))
+        self.time = np.append(self.time, float(time))
+        self.position = np.concatenate([self.position, np.asarray(position)[None]])
+        self.velocity = np.concatenate([self.velocity, np.asarray(velocity)[None]])
+
+    def __len__(self) -> int:
+        return len(self.step)
+
+
+@dataclass(eq=False)
+class RunFile:
+    """Everything a run file holds (see the module docstring for the layout).
+
+    Attributes
+    ----------
+    container, grains
+        The geometry and grain parameters.
+    engine : str
+        Engine name.
+    engine_options : dict
+        Extra engine arguments (plain values).
+    seed : int or None
+        Seed of the initial state.
+    n_periods : int
+        Periods requested for the whole recording (the target of a resume).
+    start_period : int
+        Period index of the first sample.
+    checkpoint_every, snapshot_every : int
+        Periods between checkpoints and between snapshots (0: none).
+    initial_fillings : tuple of int or None
+        Fillings requested for the start.
+    run : Run
+        The samples so far.
+    checkpoint : Checkpoint or None
+        The latest engine state.
+    snapshots : Snapshots
+        Frames so far.
+    complete : bool
+        True once all ``n_periods`` are recorded.
+    package_version : str
+    """
+
+    container: object
+    grains: Grains
+    engine: str
+    run: Run
+    snapshots: Snapshots
+    engine_options: dict = field(default_factory=dict)
+    seed: int | None = None
+    n_periods: int = 0
+    start_period: int = 0
+    checkpoint_every: int = 0
+    snapshot_every: int = 0
+    initial_fillings: tuple | None = None
+    checkpoint: Checkpoint | None = None
+    complete: bool = False
+    package_version: str = ""
+
+    @property
+    def periods_done(self) -> int:
+        """Number of samples recorded after the start."""
+        return self.run.n_samples
+
+
+# -- checksum ----------------------------------------------------------------------------------------
+def _checksum(datasets: dict) -> str:
+    h = hashlib.sha256()
+    for path in sorted(datasets):
+        arr = np.ascontiguousarray(datasets[path])
+        h.update(f"{path}|{arr.dtype.str}|{arr.shape}|".encode())
+        h.update(arr.tobytes())
+    return h.hexdigest()
+
+
+def _datasets_of(rf: RunFile) -> dict:
+    r = rf.run
+    out = {"run/fillings": np.asarray(r.fillings, np.int64),
+           "run/transitions": np.asarray(r.transitions, np.int64),
+           "run/times": np.asarray(r.times, np.float64),
+           "run/kinetic_energy": np.asarray(r.kinetic_energy, np.float64)}
+    if rf.checkpoint is not None:
+        out["checkpoint/counters"] = np.asarray(rf.checkpoint.counters, np.int64)
+        for key, value in rf.checkpoint.state.items():
+            if key != "time":
+                out[f"checkpoint/state/{key}"] = np.asarray(value, np.float64)
+    s = rf.snapshots
+    out["particles/all/position/step"] = np.asarray(s.step, np.int64)
+    out["particles/all/position/time"] = np.asarray(s.time, np.float64)
+    out["particles/all/position/value"] = np.asarray(s.position, np.float64)
+    out["particles/all/velocity/step"] = np.asarray(s.step, np.int64)
+    out["particles/all/velocity/time"] = np.asarray(s.time, np.float64)
+    out["particles/all/velocity/value"] = np.asarray(s.velocity, np.float64)
+    return out
+
+
+# -- writing -------------------------------------------------------------------------------------------
+def write_run_file(path, rf: RunFile) -> None:
+    """Write ``rf`` to ``path`` atomically (``<path>.tmp``, fsync, ``os.replace``).
+
+    Raises
+    ------
+    OSError
+        If the folder does not exist or is not writable.
+    """
+    from . import __version__
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    datasets = _datasets_of(rf)
+    try:
+        with open(tmp, "wb") as fh:
+            with h5py.File(fh, "w") as f:
+                _fill(f, rf, datasets, __version__)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    try:
+        dir_fd = os.open(path.parent, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+
+
+def _fill(f, rf: RunFile, datasets: dict, version: str) -> None:
+    f.attrs["format"] = FORMAT
+    f.attrs["schema_version"] = SCHEMA_VERSION
+    f.attrs["complete"] = bool(rf.complete)
+    f.attrs["checksum"] = _checksum(datasets)
+    h5md = f.create_group("h5md")
+    h5md.attrs["version"] = np.array([1, 1])
+    h5md.create_group("author").attrs["name"] = "granular-demon"
+    creator = h5md.create_group("creator")
+    creator.attrs["name"] = "granular-demon"
+    creator.attrs["version"] = version
+    par = f.create_group("parameters")
+    _write_attrs(par, {"container_type": type(rf.container).__name__, "engine": rf.engine,
+                       "seed": rf.seed, "package_version": version,
+                       "n_periods": int(rf.n_periods), "start_period": int(rf.start_period),
+                       "checkpoint_every": int(rf.checkpoint_every),
+                       "snapshot_every": int(rf.snapshot_every),
+                       "initial_fillings": rf.initial_fillings})
+    _write_attrs(par.create_group("container"), dataclasses.asdict(rf.container))
+    _write_attrs(par.create_group("grains"), dataclasses.asdict(rf.grains))
+    _write_attrs(par.create_group("engine_options"), rf.engine_options)
+    for path, arr in datasets.items():
+        f.create_dataset(path, data=arr)
+    _write_attrs(f["run"].create_group("stats"), rf.run.stats)
+    _write_attrs(f["run"].create_group("metadata"), rf.run.metadata)
+    f["run/times"].attrs["unit"] = "s"
+    f["run/kinetic_energy"].attrs["unit"] = "J"
+    if rf.checkpoint is not None:
+        c = rf.checkpoint
+        _write_attrs(f["checkpoint"], {"time": float(c.time), "period_index": int(c.period_index),
+                                       "engine": c.engine,
+                                       "rng_state": json.dumps(_plain_rng_state(c.rng_state))})
+    box = f["particles/all"].create_group("box")
+    box.attrs["dimension"] = 3
+    box.attrs["boundary"] = np.array([b.encode() for b in _boundary(rf.container)])
+    box.create_dataset("edges", data=_edges(rf.container))
+    for name, unit in (("position", "m"), ("velocity", "m s-1")):
+        f[f"particles/all/{name}/value"].attrs["unit"] = unit
+        f[f"particles/all/{name}/time"].attrs["unit"] = "s"
+
+
+def _boundary(container) -> tuple:
+    return ("periodic",) * 3 if isinstance(container, PeriodicBox) else ("none",) * 3
+
+
+def _edges(container) -> np.ndarray:
+    if isinstance(container, PeriodicBox):
+        return np.full(3, container.length)
+    lx, ly = container.extent
+    lo, hi = container.z_range
+    return np.array([lx, ly, hi - lo])
+
+
+def _plain_rng_state(state: dict) -> dict:
+    def plain(v):
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        if isinstance(v, np.ndarray):
+            return v.tolist()
+        if isinstance(v, np.generic):
+            return v.item()
+        return v
+    return plain(state)
+
+
+def generator_from_state(state: dict) -> np.random.Generator:
+    """A ``numpy.random.Generator`` restored from a stored bit-generator state."""
+    name = state.get("bit_generator") if isinstance(state, dict) else None
+    if name not in _BIT_GENERATORS:
+        raise RunFileError(f"rng_state: bit_generator={name!r} must be one of {_BIT_GENERATORS}")
+    bg = getattr(np.random, name)()
+    bg.state = state
+    return np.random.Generator(bg)
+
+
+# -- reading --------------------------------------------------------------------------------------------
+def _open(path):
+    path = Path(path)
+    if not path.is_file():
+        raise RunFileError(f"{path}: no such run file")
+    try:
+        return h5py.File(path, "r")
+    except OSError as exc:
+        raise RunFileError(f"{path}: not a readable HDF5 run file (truncated or corrupt): "
+                           f"{exc}") from None
+
+
+def read_run_file(path) -> RunFile:
+    """Read and verify a run file.
+
+    Raises
+    ------
+    RunFileError
+        If the file is missing, not HDF5, truncated, of another format or schema version, has
+        missing or inconsistent datasets, or fails its checksum.
+    """
+    with _open(path) as f:
+        try:
+            return _read(f, Path(path))
+        except RunFileError:
+            raise
+        except (KeyError, OSError, ValueError, TypeError, json.JSONDecodeError) as exc:
+            raise RunFileError(f"{path}: corrupt run file ({type(exc).__name__}: {exc})") from None
+
+
+def _read(f, path: Path) -> RunFile:
+    if _from_attr(f.attrs.get("format", b"")) != FORMAT:
+        raise RunFileError(f"{path}: not a {FORMAT} file")
+    version = _from_attr(f.attrs.get("schema_version", -1))
+    if version != SCHEMA_VERSION:
+        raise RunFileError(f"{path}: schema_version={version!r} is not supported: it must be "
+                           f"{SCHEMA_VERSION}")
+    datasets = {}
+
+    def collect(name, obj):
+        if isinstance(obj, h5py.Dataset) and name != "particles/all/box/edges":
+            datasets[name] = obj[()]
+    f.visititems(collect)
+    if _checksum(datasets) != _from_attr(f.attrs["checksum"]):
+        raise RunFileError(f"{path}: checksum mismatch: the file is corrupt")
+    par = _read_attrs(f["parameters"])
+    ctype = par["container_type"]
+    if ctype not in _CONTAINERS:
+        raise RunFileError(f"{path}: container_type={ctype!r} must be one of {sorted(_CONTAINERS)}")
+    container = _dataclass_from_attrs(_CONTAINERS[ctype], _read_attrs(f["parameters/container"]),
+                                      str(path))
+    grains = _dataclass_from_attrs(Grains, _read_attrs(f["parameters/grains"]), str(path))
+    fill, trans = datasets["run/fillings"], datasets["run/transitions"]
+    times, energy = datasets["run/times"], datasets["run/kinetic_energy"]
+    s = len(fill) - 1
+    K = container.n_compartments
+    if fill.shape != (s + 1, K) or trans.shape != (s, K, K) or times.shape != (s + 1,) or \
+            energy.shape != (s + 1,) or (s >= 0 and fill.sum(axis=1).tolist() !=
+                                         [grains.n_grains] * (s + 1)):
+        raise RunFileError(f"{path}: inconsistent /run datasets")
+    run = Run(fillings=fill, transitions=trans, times=times, kinetic_energy=energy,
+              stats=_read_attrs(f["run/stats"]), metadata=_read_attrs(f["run/metadata"]))
+    checkpoint = None
+    if "checkpoint" in f:
+        c = _read_attrs(f["checkpoint"])
+        state = {key[len("checkpoint/state/"):]: arr for key, arr in datasets.items()
+                 if key.startswith("checkpoint/state/")}
+        state["time"] = float(c["time"])
+        checkpoint = Checkpoint(time=float(c["time"]), period_index=int(c["period_index"]),
+                                engine=c["engine"], state=state,
+                                counters=datasets["checkpoint/counters"],
+                                rng_state=json.loads(c["rng_state"]))
+        if checkpoint.time != times[-1]:
+            raise RunFileError(f"{path}: the checkpoint time is not the last sample time")
+    n = grains.n_grains
+    pos = datasets["particles/all/position/value"]
+    vel = datasets["particles/all/velocity/value"]
+    step = datasets["particles/all/position/step"]
+    if pos.shape != (len(step), n, 3) or vel.shape != pos.shape:
+        raise RunFileError(f"{path}: inconsistent /particles datasets")
+    snapshots = Snapshots(step, datasets["particles/all/position/time"], pos, vel)
+    fillings0 = par["initial_fillings"]
+    return RunFile(container=container, grains=grains, engine=par["engine"], run=run,
+                   snapshots=snapshots, engine_options=_read_attrs(f["parameters/engine_options"]),
+                   seed=par["seed"], n_periods=int(par["n_periods"]),
+                   start_period=int(par["start_period"]),
+                   checkpoint_every=int(par["checkpoint_every"]),
+                   snapshot_every=int(par["snapshot_every"]),
+                   initial_fillings=None if fillings0 is None else tuple(int(x) for x in fillings0),
+                   checkpoint=checkpoint, complete=bool(_from_attr(f.attrs["complete"])),
+                   package_version=str(par["package_version"]))
+
+
+def load(path) -> Run:
+    """The :class:`~edmd.Run` recorded in a run file (verified; see :func:`read_run_file`).
+
+    >>> import edmd                                   # doctest: +SKIP
+    >>> edmd.load("run.h5").fillings                  # doctest: +SKIP
+    """
+    return read_run_file(path).run
+
+
+def save_run(path, run: Run, container, grains, *, engine: str = "event", seed=None) -> None:
+    """Write a :class:`~edmd.Run` alone (no checkpoint, no snapshots) to a run file."""
+    rf = RunFile(container=container, grains=grains, engine=engine, run=run,
+                 snapshots=Snapshots.empty(grains.n_grains), seed=seed,
+                 n_periods=run.n_samples, complete=True)
+    write_run_file(path, rf)
+
+
+def positions_at_checkpoint(rf: RunFile) -> np.ndarray:
+    """(n, 3) grain positions [m] at the checkpoint time (lazy positions moved to the clock)."""
+    c = rf.checkpoint
+    if c is None:
+        raise RunFileError("the file holds no checkpoint")
+    pos = np.asarray(c.state["positions"])
+    if "update_times" in c.state:
+        pos = pos + np.asarray(c.state["velocities"]) * (c.time - c.state["update_times"])[:, None]
+    if isinstance(rf.container, PeriodicBox):
+        pos = rf.container.wrap(pos)
+    return pos
+
+
+def describe(rf: RunFile) -> str:
+    """A few lines on what a run file holds (the ``info`` subcommand)."""
+    r, c, g = rf.run, rf.container, rf.grains
+    lines = [f"run file, schema {SCHEMA_VERSION}, written by granular-demon {rf.package_version}",
+             f"status: {'complete' if rf.complete else 'incomplete'} "
+             f"({rf.periods_done} of {rf.n_periods} periods)"]
+    if isinstance(c, SpaceGrainsCell):
+        lx, ly = c.extent
+        stop = "never" if math.isinf(c.drive_stop) else f"{c.drive_stop * c.frequency:g} periods"
+        lines.append(f"cell: {lx * 1e3:g} x {ly * 1e3:g} mm, L = {c.piston_distance * 1e3:g} mm, "
+                     f"A = {c.amplitude * 1e3:g} mm, f = {c.frequency:g} Hz, "
+                     f"h = {c.partition_height * 1e3:g} mm, compartments "
+                     f"{c.compartments[0]}x{c.compartments[1]}, drive stops: {stop}")
+    else:
+        lines.append(f"periodic box: {c.length * 1e3:g} mm")
+    lines.append(f"grains: {g.n_grains}, R = {g.radius * 1e3:g} mm, eps = {g.restitution:g}, "
+                 f"wall eps = {g.effective_wall_restitution:g}, mu = {g.friction:g}")
+    lines.append(f"engine: {rf.engine} {rf.engine_options or ''}".rstrip()
+                 + f", seed: {rf.seed}")
+    if r.n_samples >= 0:
+        lines.append(f"fillings: start {r.fillings[0].tolist()}, last {r.fillings[-1].tolist()}")
+    lines.append(f"time: {r.times[0]:g} .. {r.times[-1]:g} s")
+    ev = r.stats.get("events")
+    if ev is not None:
+        lines.append(f"events: {ev}, events/s: {r.stats.get('events_per_s', float('nan')):.3g}")
+    if rf.checkpoint is not None:
+        lines.append(f"checkpoint: period {rf.checkpoint.period_index} "
+                     f"(t = {rf.checkpoint.time:g} s), every {rf.checkpoint_every or '-'} periods")
+    lines.append(f"snapshots: {len(rf.snapshots)}"
+                 + (f" (every {rf.snapshot_every} periods)" if rf.snapshot_every else ""))
+    return "\n".join(lines)
+
+
+def export_xyz(path, out, *, frames=None) -> int:
+    """Write the snapshots of a run file as extended XYZ, which OVITO and ASE open.
+
+    One frame per snapshot: positions [mm], velocities [m/s], radius [mm] and the 1-based
+    compartment of each grain; species "Si" (glass) so that ASE accepts the element; the
+    lattice is the cell's largest extent [mm] with its ``Origin`` at the lowest piston reach.
+
+    Parameters
+    ----------
+    path : str or Path
+        The run file.
+    out : str or Path
+        The ``.xyz`` file to write.
+    frames : sequence of int, optional
+        Frame indices (default all; the checkpoint state if there is no snapshot).
+
+    Returns
+    -------
+    int
+        Number of frames written.
+    """
+    rf = read_run_file(path)
+    s = rf.snapshots
+    if len(s):
+        idx = range(len(s)) if frames is None else frames
+        data = [(int(s.step[i]), float(s.time[i]), s.position[i], s.velocity[i]) for i in idx]
+    else:
+        c = rf.checkpoint
+        if c is None:
+            raise RunFileError(f"{path}: no snapshot and no checkpoint to export")
+        data = [(c.period_index, c.time, positions_at_checkpoint(rf), np.asarray(c.state["velocities"]))]
+    comp = rf.container.compartment_of
+    ex, ey, ez = _edges(rf.container) * 1e3
+    z0 = 0.0 if isinstance(rf.container, PeriodicBox) else rf.container.z_range[0] * 1e3
+    pbc = "T T T" if isinstance(rf.container, PeriodicBox) else "F F F"
+    r_mm = rf.grains.radius * 1e3
+    tmp = Path(str(out) + ".tmp")
+    with open(tmp, "w") as fh:
+        for step, t, pos, vel in data:
+            fh.write(f"{len(pos)}\n")
+            fh.write(f'Lattice="{ex:.6g} 0 0 0 {ey:.6g} 0 0 0 {ez:.6g}" Origin="0 0 {z0:.6g}" '
+                     'Properties=species:S:1:pos:R:3:vel:R:3:radius:R:1:compartment:I:1 '
+                     f'Time={t:.9g} Step={step} pbc="{pbc}" units="pos:mm vel:m/s radius:mm"\n')
+            for p, v, c in zip(pos * 1e3, vel, comp(pos)):
+                fh.write(f"Si {p[0]:.6f} {p[1]:.6f} {p[2]:.6f} {v[0]:.6g} {v[1]:.6g} "
+                         f"{v[2]:.6g} {r_mm:g} {int(c) + 1}\n")
+    os.replace(tmp, out)
+    return len(data)

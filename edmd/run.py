@@ -60,6 +60,17 @@ class Run:
                 f"K={self.n_compartments}, final fillings={self.fillings[-1].tolist()}, "
                 f"events={self.stats.get('events')})")
 
+    def save(self, path, container, grains, *, engine: str = "event", seed=None) -> None:
+        """Write this run (no checkpoint, no snapshots) to an HDF5 run file (:mod:`edmd.io`)."""
+        from .io import save_run
+        save_run(path, self, container, grains, engine=engine, seed=seed)
+
+    @classmethod
+    def load(cls, path) -> "Run":
+        """The run recorded in an HDF5 run file (verified; see :func:`edmd.io.read_run_file`)."""
+        from .io import load
+        return load(path)
+
     def plot(self, ax=None, periods=True):
         """Fillings against time (in periods if ``periods``); returns the Axes."""
         import matplotlib.pyplot as plt

@@ -1,0 +1,379 @@
+"""The ``granular-demon`` command line: paper units (mm, Hz, periods) here, SI inside.
+
+Subcommands: ``run``, ``resume``, ``info``, ``sweep``, ``flux``, ``diagram``, ``plot``, ``xyz``.
+A user mistake (a value out of range, a missing or unwritable file) prints one line
+``granular-demon: error: ...`` and exits with code 2, without a traceback.
+
+Examples
+--------
+::
+
+    granular-demon run --grains 300 --periods 40 --seed 1 --checkpoint-every 5 --out run.h5
+    granular-demon resume run.h5
+    granular-demon info run.h5
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+PROG = "granular-demon"
+MM = 1e-3
+
+
+class UserError(ValueError):
+    """A mistake of the user, reported in one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UserError(message)
+
+
+# -- argument types ------------------------------------------------------------------------------
+def _layout(text: str) -> tuple[int, int]:
+    try:
+        k, m = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} must look like 2x2 (columns x rows)") from None
+    return (k, m)
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        return [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} must be integers separated by commas") from None
+
+
+def _float_pair(text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} must be two numbers 'lo,hi'") from None
+    return (lo, hi)
+
+
+def _add_simulation_options(p, *, sweep=False) -> None:
+    g = p.add_argument_group("cell (paper units)")
+    g.add_argument("--width", type=float, default=30.0, help="cell width Lambda [mm] (30)")
+    g.add_argument("--depth", type=float, default=None, help="cell depth [mm] (= width)")
+    g.add_argument("--piston-distance", type=float, default=50.0, help="mean piston distance L [mm] (50)")
+    g.add_argument("--amplitude", type=float, default=5.0, help="piston amplitude A [mm] (5)")
+    g.add_argument("--frequency", type=float, default=10.0, help="piston frequency f [Hz] (10)")
+    g.add_argument("--partition-height", type=float, default=30.0, help="partition height h [mm] (30)")
+    g.add_argument("--compartments", type=_layout, default=(2, 2), help="layout k x m (2x2)")
+    g.add_argument("--stop-drive-at", type=int, default=None,
+                   help="stop the pistons after this many periods (they rest at mean positions)")
+    g = p.add_argument_group("grains")
+    if sweep:
+        g.add_argument("--grains", type=_int_list, required=True,
+                       help="numbers of grains to sweep, e.g. 300,600,900")
+    else:
+        g.add_argument("--grains", type=int, required=True, help="number of grains")
+    g.add_argument("--radius", type=float, default=0.5, help="grain radius [mm] (0.5)")
+    g.add_argument("--restitution", type=float, default=0.9, help="grain-grain restitution (0.9)")
+    g.add_argument("--wall-restitution", type=float, default=None,
+                   help="grain-wall restitution (= restitution)")
+    g.add_argument("--friction", type=float, default=0.0, help="Coulomb friction mu (0)")
+    g.add_argument("--fillings", type=_int_list, default=None,
+                   help="grains per compartment at the start, e.g. 100,50,50,100")
+    g = p.add_argument_group("run")
+    g.add_argument("--periods", type=int, required=True, help="number of drive periods")
+    g.add_argument("--engine", choices=("event", "soft"), default="event")
+    g.add_argument("--checkpoint-every", type=int, default=10,
+                   help="periods between checkpoints (10; 0: start and end only)")
+    g.add_argument("--snapshot-every", type=int, default=0,
+                   help="periods between position snapshots (0: none)")
+
+
+def _parameters(a) -> dict:
+    """SI parameters (keyword names of Grains and SpaceGrainsCell) from the parsed options."""
+    params = {"width": a.width * MM, "piston_distance": a.piston_distance * MM,
+              "amplitude": a.amplitude * MM, "frequency": a.frequency,
+              "partition_height": a.partition_height * MM, "compartments": a.compartments,
+              "radius": a.radius * MM, "restitution": a.restitution, "friction": a.friction,
+              "engine": a.engine}
+    if a.depth is not None:
+        params["depth"] = a.depth * MM
+    if a.wall_restitution is not None:
+        params["wall_restitution"] = a.wall_restitution
+    if a.stop_drive_at is not None:
+        if a.stop_drive_at < 0:
+            raise UserError(f"--stop-drive-at={a.stop_drive_at} must be >= 0 [periods]")
+        params["drive_stop"] = a.stop_drive_at / a.frequency if a.frequency > 0 else math.inf
+    if a.fillings is not None:
+        params["fillings"] = tuple(a.fillings)
+    return params
+
+
+def _check_new_file(path: Path, overwrite: bool) -> None:
+    if path.exists() and not overwrite:
+        raise UserError(f"--out={path} exists: resume it with 'granular-demon resume {path}' "
+                        "or pass --overwrite")
+    if not path.parent.is_dir():
+        raise UserError(f"--out={path}: folder {path.parent} does not exist")
+
+
+# -- subcommands -----------------------------------------------------------------------------------
+def cmd_run(a) -> int:
+    from .simulation import Simulation
+    out = Path(a.out)
+    _check_new_file(out, a.overwrite)
+    params = _parameters(a)
+    params["n_grains"] = a.grains
+    sim = Simulation.from_parameters(params, seed=a.seed)
+    run = sim.run(a.periods, out=out, checkpoint_every=a.checkpoint_every,
+                  snapshot_every=a.snapshot_every, progress=not a.quiet)
+    print(f"{out}: {run.n_samples} periods, final fillings {run.fillings[-1].tolist()}, "
+          f"{run.stats['events_per_s']:.3g} events/s")
+    return 0
+
+
+def cmd_resume(a) -> int:
+    from .io import read_run_file
+    from .simulation import Simulation
+    rf = read_run_file(a.file)
+    if rf.complete and (a.periods is None or a.periods == rf.periods_done):
+        print(f"{a.file}: already complete ({rf.periods_done} periods)")
+        return 0
+    run = Simulation.resume(a.file, n_periods=a.periods, progress=not a.quiet)
+    print(f"{a.file}: {run.n_samples} periods, final fillings {run.fillings[-1].tolist()}")
+    return 0
+
+
+def cmd_info(a) -> int:
+    from .io import describe, read_run_file
+    print(describe(read_run_file(a.file)))
+    return 0
+
+
+def cmd_sweep(a) -> int:
+    from .sweep import sweep
+    params = _parameters(a)
+    executor = client = None
+    if a.dask is not None:
+        from dask.distributed import Client, LocalCluster
+        if a.dask == "local":
+            client = Client(LocalCluster(n_workers=a.workers or 2, threads_per_worker=1,
+                                         processes=True, dashboard_address=None))
+        else:
+            client = Client(a.dask)
+        executor = client
+    elif a.workers:
+        from concurrent.futures import ProcessPoolExecutor
+        executor = ProcessPoolExecutor(a.workers)
+    try:
+        result = sweep(params, vary={"n_grains": a.grains}, seeds=a.seeds, n_periods=a.periods,
+                       out_dir=a.out_dir, executor=executor, retries=a.retries,
+                       checkpoint_every=a.checkpoint_every, snapshot_every=a.snapshot_every,
+                       progress=not a.quiet)
+    finally:
+        if client is not None:
+            client.close()
+        elif executor is not None:
+            executor.shutdown()
+    print(result.format_table())
+    for fail in result.failed:
+        print(f"failed: {fail.path.name}: {fail.error}", file=sys.stderr)
+    return 1 if result.failed else 0
+
+
+def _run_files(paths) -> list:
+    from .io import read_run_file
+    return [read_run_file(p) for p in paths]
+
+
+def cmd_flux(a) -> int:
+    import numpy as np
+    import reduced
+    files = _run_files(a.files)
+    stats = reduced.flux_statistics([f.run.fillings for f in files],
+                                    [f.run.transitions for f in files])
+    n, count, mean = stats.n_values, stats.n_observations, stats.mean_outflow
+    print("# n  observations  <X_n>  p_n")
+    for row in zip(n, count, mean, stats.escape_probability):
+        print(f"{row[0]:d} {row[1]:d} {row[2]:.6g} {row[3]:.6g}")
+    if a.fit:
+        cell, grains = files[0].container, files[0].grains
+        lam = min(cell.compartment_size) if hasattr(cell, "compartment_size") else cell.length
+        s = math.pi * grains.radius**2 / lam**2
+        sigma = stats.standard_error
+        ok = np.isfinite(sigma) & (sigma > 0)
+        try:
+            fit = reduced.fit_paper_flux(n[ok], mean[ok], sigma[ok], sigma_over_area=s)
+        except (RuntimeError, ValueError) as exc:
+            raise UserError(f"the paper flux cannot be fitted to these runs ({exc}); record "
+                            "more periods or more fillings") from None
+        values = {"kind": "paper", "c1": fit.c1, "c2": fit.c2, "p": fit.p,
+                  "capacity": fit.capacity, "sigma_over_area": fit.sigma_over_area}
+        print("# fit of Eqs. (8)-(9): " + ", ".join(f"{k} = {v:.6g}" for k, v in values.items()
+                                                     if k != "kind"))
+        if a.save_fit:
+            Path(a.save_fit).write_text(json.dumps(values, indent=1))
+    return 0
+
+
+def _flux_from_args(a):
+    import reduced
+    if a.fit:
+        values = json.loads(Path(a.fit).read_text())
+        if not isinstance(values, dict) or values.get("kind") != "paper":
+            raise UserError(f"--fit={a.fit} is not a flux fit written by 'granular-demon flux'")
+        keys = ("c1", "c2", "p", "capacity", "sigma_over_area")
+        if not all(isinstance(values.get(k), (int, float)) for k in keys):
+            raise UserError(f"--fit={a.fit} must hold the numbers {', '.join(keys)}")
+        return reduced.PaperFlux(**{k: float(values[k]) for k in keys})
+    if a.flux in (None, "paper"):
+        return reduced.example_paper_flux()
+    from .safe_expr import parse_flux
+    expr, n = parse_flux(a.flux)
+    return reduced.SympyFlux(expr, n)
+
+
+def cmd_diagram(a) -> int:
+    import reduced
+    flux = _flux_from_args(a)
+    k, m = a.compartments
+    C = reduced.paper_flux_matrix() if (k, m) == (2, 2) and a.side is None else \
+        reduced.lattice_flux_matrix((k, m), side=0.46 if a.side is None else a.side,
+                                    diagonal=a.diagonal)
+    d = reduced.bifurcation_diagram(flux, C, n_range=a.n_range)
+    print(repr(d))
+    for p in d.special_points:
+        print(f"{p.kind} at N = {p.n_total:.6g}")
+    if a.out:
+        d.save(a.out)
+    if a.plot:
+        _save_figure(d.plot().figure, a.plot)
+    return 0
+
+
+def _save_figure(fig, path) -> None:
+    fig.savefig(path, dpi=150, bbox_inches="tight")
+    print(f"wrote {path}")
+
+
+def cmd_plot(a) -> int:
+    import matplotlib
+    matplotlib.use("Agg")
+    from . import plot
+    if a.kind == "diagram":
+        import reduced
+        fig = reduced.BifurcationDiagram.load(a.files[0]).plot().figure
+    elif a.kind == "fillings":
+        fig = plot.fillings([rf.run for rf in _run_files(a.files)]).figure
+    else:
+        rf = _run_files(a.files[:1])[0]
+        positions, label = plot.frame(rf, a.frame)
+        if a.kind == "topview":
+            fig = plot.topview(positions, rf.container, rf.grains.radius, title=label)[0].figure
+        elif a.kind == "snapshot3d":
+            fig = plot.snapshot3d(positions, rf.container, title=label).figure
+        else:
+            fig = plot.cell_picture(positions, rf.container, rf.grains.radius, title=label)
+    _save_figure(fig, a.out)
+    return 0
+
+
+def cmd_xyz(a) -> int:
+    from .io import export_xyz
+    n = export_xyz(a.file, a.out)
+    print(f"wrote {n} frame(s) to {a.out}")
+    return 0
+
+
+# -- the parser ------------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``granular-demon``."""
+    from . import __version__
+    p = _Parser(prog=PROG, description="Event-driven simulations of vibrated grains in the "
+                "compartmentalised SpaceGrains cell, and their reduced models.")
+    p.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    r = sub.add_parser("run", help="one simulation to a run file")
+    _add_simulation_options(r)
+    r.add_argument("--seed", type=int, default=None, help="seed of the initial state")
+    r.add_argument("--out", required=True, help="run file (.h5) to write")
+    r.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=cmd_run)
+
+    r = sub.add_parser("resume", help="continue a run file from its checkpoint")
+    r.add_argument("file")
+    r.add_argument("--periods", type=int, default=None,
+                   help="new total number of periods (extends a complete run)")
+    r.add_argument("--quiet", action="store_true")
+    r.set_defaults(func=cmd_resume)
+
+    r = sub.add_parser("info", help="what a run file holds")
+    r.add_argument("file")
+    r.set_defaults(func=cmd_info)
+
+    r = sub.add_parser("sweep", help="runs over numbers of grains and seeds")
+    _add_simulation_options(r, sweep=True)
+    r.add_argument("--seeds", type=_int_list, default=[1], help="seeds, e.g. 1,2,3")
+    r.add_argument("--out-dir", required=True, help="folder of the run files")
+    r.add_argument("--workers", type=int, default=None, help="worker processes (all cores)")
+    r.add_argument("--dask", default=None,
+                   help="'local' for a local Dask cluster, or a scheduler address")
+    r.add_argument("--retries", type=int, default=1, help="retries of a failed run (1)")
+    r.add_argument("--quiet", action="store_true")
+    r.set_defaults(func=cmd_sweep)
+
+    r = sub.add_parser("flux", help="flux statistics (and the paper's fit) from run files")
+    r.add_argument("files", nargs="+")
+    r.add_argument("--fit", action="store_true", help="fit the paper's flux, Eqs. (8)-(9)")
+    r.add_argument("--save-fit", default=None, help="JSON file for the fit (for 'diagram --fit')")
+    r.set_defaults(func=cmd_flux)
+
+    r = sub.add_parser("diagram", help="bifurcation diagram of the reduced model")
+    src = r.add_mutually_exclusive_group()
+    src.add_argument("--fit", default=None, help="flux fit (JSON) from 'granular-demon flux'")
+    src.add_argument("--flux", default=None,
+                     help="'paper' (default) or F as an expression in n, e.g. 'n*exp(-n/500)'")
+    r.add_argument("--compartments", type=_layout, default=(2, 2))
+    r.add_argument("--side", type=float, default=None, help="flux share to a side neighbour (0.46)")
+    r.add_argument("--diagonal", type=float, default=0.08, help="flux share to a diagonal one")
+    r.add_argument("--n-range", type=_float_pair, default=(1.0, 16000.0), help="lo,hi [grains]")
+    r.add_argument("--out", default=None, help="diagram file (.npz)")
+    r.add_argument("--plot", default=None, help="figure (.png or .pdf)")
+    r.set_defaults(func=cmd_diagram)
+
+    r = sub.add_parser("plot", help="figures to PNG/PDF")
+    r.add_argument("kind", choices=("fillings", "topview", "snapshot3d", "cell", "diagram"))
+    r.add_argument("files", nargs="+", help="run files (a diagram .npz for 'diagram')")
+    r.add_argument("--frame", type=int, default=-1,
+                   help="snapshot index (-1: last; the checkpoint if none)")
+    r.add_argument("--out", required=True, help="figure file (.png, .pdf)")
+    r.set_defaults(func=cmd_plot)
+
+    r = sub.add_parser("xyz", help="export snapshots to extended XYZ (OVITO, ASE)")
+    r.add_argument("file")
+    r.add_argument("--out", required=True)
+    r.set_defaults(func=cmd_xyz)
+    return p
+
+
+def main(argv=None) -> int:
+    """Entry point of the console script; returns the exit code."""
+    try:
+        a = build_parser().parse_args(argv)
+        return a.func(a)
+    except (ValueError, OSError) as exc:
+        message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if isinstance(exc, OSError) and exc.filename is not None and str(exc.filename) not in message:
+            message = f"{exc.filename}: {message}"
+        print(f"{PROG}: error: {message}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted (resume with '{PROG} resume FILE')", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -21,7 +21,13 @@ with the outflow X_j of compartment j drawn by one of three rules (``noise``):
 ``None``
     X_j = F(n_j) (clipped to [0, n_j]): the deterministic map, the Euler step of Eq. (11).
 
-Randomness comes from one ``numpy.random.Generator`` built from ``seed``.
+Randomness comes from one ``numpy.random.Generator`` built from ``seed`` (or passed in),
+owned by this Python layer and handed to the numba kernels, which draw from it in a fixed
+order: per step, the R x K normals of ``rng.standard_normal((R, K))``; for the integer
+rule, the R x K outflow binomials, then the R x K conditional binomials of each split.
+The paper's flux runs entirely in numba (:mod:`reduced._kernels`); any other flux is
+evaluated by numpy once per step and uses the same kernels for the noise, so both paths
+give the same numbers for the same seed (to rounding of F).
 """
 
 from __future__ import annotations
@@ -38,7 +44,6 @@ from .matrices import validate_flux_matrix
 __all__ = ["IterationResult", "iterate"]
 
 _NOISES = ("gaussian", "binomial", None)
-_CHUNK = 256  # steps of Gaussian numbers drawn at once
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -180,14 +185,14 @@ def iterate(
     (3, 101, 4)
     """
     flux = as_flux(flux)
-    C = validate_flux_matrix(flux_matrix)
+    C = np.ascontiguousarray(validate_flux_matrix(flux_matrix))
     K = C.shape[0]
     if noise not in _NOISES:
         raise ValueError(f"noise must be one of {_NOISES}, got {noise!r}")
     for name, value in (("n_steps", n_steps), ("n_realisations", n_realisations), ("record_every", record_every)):
         if int(value) != value or value < (0 if name == "n_steps" else 1):
             raise ValueError(f"{name} must be an integer >= {0 if name == 'n_steps' else 1}, got {value!r}")
-    n = np.array(np.broadcast_to(np.asarray(n0, dtype=float), (n_realisations, K)))
+    n = np.array(np.broadcast_to(np.asarray(n0, dtype=float), (n_realisations, K)), order="C")
     if np.any(n < 0) or not np.all(np.isfinite(n)):
         raise ValueError(f"n0 must be finite and >= 0, got {np.asarray(n0)}")
     if noise == "binomial" and not np.array_equal(n, np.round(n)):
@@ -197,66 +202,44 @@ def iterate(
 
     records = np.empty((n_realisations, n_steps // record_every + 1, K))
     records[:, 0] = n
-    if noise != "binomial" and isinstance(flux, PaperFlux):
-        _paper_real_steps(flux, C, n, rng, noise, n_steps, records, record_every)
+    if noise == "binomial":
+        conditional = _conditional_shares(C)
+        counts = n.astype(np.int64)
+        if isinstance(flux, PaperFlux):
+            _kernels.paper_binomial_steps(counts, C, conditional, rng, flux.kernel_params, records, record_every, n_steps)
+        else:
+            new = np.empty_like(counts)
+            for t in range(1, n_steps + 1):
+                filling = counts.astype(float)
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    escape = np.where(filling > 0, flux(filling) / filling, 0.0).clip(0.0, 1.0)
+                _kernels.binomial_split(counts, escape, conditional, rng, new)
+                counts, new = new, counts
+                if t % record_every == 0:
+                    records[:, t // record_every] = counts
+    elif isinstance(flux, PaperFlux):
+        _kernels.paper_real_steps(n, C, rng, noise == "gaussian", flux.kernel_params, records, record_every, n_steps)
     else:
-        step = _binomial_step(flux, C, rng) if noise == "binomial" else _real_step(flux, C, rng, noise, n_realisations, n_steps)
+        zeta = np.zeros((n_realisations, K))
+        outflow = np.empty_like(n)
         for t in range(1, n_steps + 1):
-            n = step(n, t)
+            if noise == "gaussian":
+                _kernels.fill_standard_normal(rng, zeta)
+            _kernels.gaussian_outflow(n, np.ascontiguousarray(flux(n), dtype=float), zeta, noise == "gaussian", outflow)
+            n = n + outflow @ C
             if t % record_every == 0:
                 records[:, t // record_every] = n
     return IterationResult(fillings=records, noise=noise, record_every=record_every, seed=seed_value)
 
 
-def _paper_real_steps(flux, C, n, rng, noise, n_steps, records, record_every):
-    """Fast path for :class:`PaperFlux`: the numba kernel, Gaussian numbers drawn in chunks."""
-    zeta = np.empty((n.shape[0], min(_CHUNK, n_steps), n.shape[1]) if noise == "gaussian" else (0, 0, 0))
-    for t0 in range(0, n_steps, _CHUNK):
-        steps = min(_CHUNK, n_steps - t0)
-        if noise == "gaussian":
-            _kernels.fill_standard_normal(rng, zeta)
-        _kernels.paper_real_steps(n, C, zeta, noise == "gaussian", flux.kernel_params, records, record_every, t0, steps)
+def _conditional_shares(C):
+    """(K, K - 1): share of what is left of j's outflow that goes to j + 1 + k (mod K).
 
-
-def _real_step(flux, C, rng, noise, n_realisations, n_steps):
-    """Step of the real-valued rules for any flux (numpy); same random stream as the kernel."""
+    The multinomial split of X_j by c_jk as successive conditional binomials.
+    """
     K = C.shape[0]
-    zeta = np.empty((n_realisations, min(_CHUNK, n_steps), K) if noise == "gaussian" else (0, 0, 0))
-
-    def step(n, t):
-        outflow = flux(n)
-        if noise == "gaussian":
-            if (t - 1) % _CHUNK == 0:
-                _kernels.fill_standard_normal(rng, zeta)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                variance = np.where(n > 0, outflow * (1.0 - outflow / n), 0.0)
-            outflow = outflow + zeta[:, (t - 1) % _CHUNK] * np.sqrt(np.maximum(variance, 0.0))
-        np.clip(outflow, 0.0, n, out=outflow)
-        return n + outflow @ C
-
-    return step
-
-
-def _binomial_step(flux, C, rng):
-    """Step of the exact integer rule: binomial outflow, multinomial split."""
-    K = C.shape[0]
-    # Targets of compartment j in the order j + 1, j + 2, ... (mod K); conditional shares.
     offsets = np.arange(1, K)
     shares = C[np.arange(K)[:, None], (np.arange(K)[:, None] + offsets[None, :]) % K]  # (K, K - 1)
     remaining_share = np.cumsum(shares[:, ::-1], axis=1)[:, ::-1]
     with np.errstate(invalid="ignore", divide="ignore"):
-        conditional = np.where(remaining_share > 0, shares / remaining_share, 0.0).clip(0.0, 1.0)
-
-    def step(n, t):
-        with np.errstate(invalid="ignore", divide="ignore"):
-            p = np.where(n > 0, flux(n) / n, 0.0).clip(0.0, 1.0)
-        counts = n.astype(np.int64)
-        remaining = rng.binomial(counts, p)
-        new = counts - remaining
-        for k, offset in enumerate(offsets):
-            moved = remaining if k == K - 2 else rng.binomial(remaining, conditional[:, k])
-            remaining = remaining - moved
-            new += np.roll(moved, offset, axis=1)
-        return new.astype(float)
-
-    return step
+        return np.ascontiguousarray(np.where(remaining_share > 0, shares / remaining_share, 0.0).clip(0.0, 1.0))

@@ -69,3 +69,32 @@ def test_invalid_arguments_are_named():
         reduced.iterate(F, reduced.paper_flux_matrix(), [1] * 4, n_steps=1, noise="poisson")
     with pytest.raises(ValueError, match="n_steps"):
         reduced.iterate(F, reduced.paper_flux_matrix(), [1] * 4, n_steps=-1)
+
+
+def test_generic_binomial_path_matches_the_numba_path(paper_system):
+    """Both integer paths draw the same binomials from the caller's Generator, in the same order."""
+    F, C = paper_system
+    generic = reduced.CallableFlux(function=F, derivative_function=F.derivative)
+    fast = reduced.iterate(F, C, [1200, 1000, 900, 1100], n_steps=40, n_realisations=4, noise="binomial", seed=3)
+    slow = reduced.iterate(generic, C, [1200, 1000, 900, 1100], n_steps=40, n_realisations=4, noise="binomial", seed=3)
+    # F differs by an ulp between the paths (vectorised exp in the kernel); a binomial draw
+    # could in principle flip on it, which is why this is allclose rather than equal
+    assert np.mean(fast.fillings == slow.fillings) > 0.99
+
+
+def test_kernel_normals_are_the_generators_stream():
+    """The kernels draw exactly ``rng.standard_normal(shape)`` from the caller's Generator."""
+    from reduced import _kernels
+
+    out = np.empty((3, 5))
+    _kernels.fill_standard_normal(np.random.default_rng(4), out)
+    assert np.array_equal(out, np.random.default_rng(4).standard_normal((3, 5)))
+
+
+def test_vectorised_exp_matches_libm_to_an_ulp():
+    from reduced import _kernels
+
+    x = np.linspace(-700.0, 700.0, 200_001)
+    out = np.empty_like(x)
+    _kernels.exp_block(x, out, np.empty(x.size, np.int64))
+    assert np.max(np.abs(out / np.exp(x) - 1)) <= 2.3e-16

@@ -1,0 +1,136 @@
+"""The granular-demon command line, run from subprocesses on small inputs."""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import edmd
+from edmd.io import RunFileError, read_run_file
+
+EXE = shutil.which("granular-demon")
+RUN = ["run", "--grains", "150", "--periods", "40", "--seed", "1", "--checkpoint-every", "3"]
+
+
+def cli(*args, cwd=None, check=True):
+    cmd = [EXE] if EXE else [sys.executable, "-m", "edmd.cli"]
+    p = subprocess.run(cmd + [str(a) for a in args], capture_output=True, text=True, cwd=cwd,
+                       timeout=300)
+    if check and p.returncode != 0:
+        raise AssertionError(f"{args} exited {p.returncode}: {p.stderr}")
+    return p
+
+
+def user_error(*args, match, cwd=None):
+    p = cli(*args, cwd=cwd, check=False)
+    assert p.returncode == 2, p.stderr
+    err = p.stderr.strip()
+    assert err.startswith("granular-demon: error:") and "\n" not in err, err
+    assert "Traceback" not in p.stderr
+    assert match in err, err
+    return err
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The uninterrupted run of the command that the kill test interrupts."""
+    folder = tmp_path_factory.mktemp("cli")
+    cli(*RUN, "--snapshot-every", "10", "--out", folder / "ref.h5", "--quiet")
+    return folder / "ref.h5"
+
+
+def test_kill_9_and_resume_match(reference, tmp_path):
+    out = tmp_path / "run.h5"
+    cmd = [EXE] if EXE else [sys.executable, "-m", "edmd.cli"]
+    proc = subprocess.Popen(cmd + RUN + ["--snapshot-every", "10", "--out", str(out), "--quiet"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    done = 0
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if out.exists():
+                try:
+                    done = read_run_file(out).periods_done
+                except RunFileError:
+                    done = 0
+                if done >= 6:
+                    break
+            time.sleep(0.01)
+        assert proc.poll() is None, "the run finished before it could be killed"
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    killed = read_run_file(out)
+    assert not killed.complete and 6 <= killed.periods_done < 40
+    cli("resume", out, "--quiet")
+    ref, res = read_run_file(reference), read_run_file(out)
+    assert res.complete
+    assert np.array_equal(res.run.fillings, ref.run.fillings)
+    assert np.array_equal(res.run.transitions, ref.run.transitions)
+    assert np.array_equal(res.snapshots.position, ref.snapshots.position)
+    assert np.array_equal(edmd.load(out).fillings, edmd.load(reference).fillings)
+
+
+def test_run_resume_info(reference, tmp_path):
+    p = cli("info", reference)
+    assert "complete (40 of 40 periods)" in p.stdout and "grains: 150" in p.stdout
+    assert "already complete" in cli("resume", reference).stdout
+    p = cli("run", "--grains", "40", "--periods", "3", "--seed", "2", "--width", "20",
+            "--piston-distance", "40", "--amplitude", "4", "--frequency", "12",
+            "--partition-height", "20", "--compartments", "2x1", "--radius", "0.6",
+            "--restitution", "0.8", "--wall-restitution", "0.95", "--fillings", "30,10",
+            "--stop-drive-at", "2", "--out", tmp_path / "small.h5")
+    assert "events_per_s=" in p.stderr and "<" in p.stderr  # progress bar: events/s, ETA
+    rf = read_run_file(tmp_path / "small.h5")
+    c, g = rf.container, rf.grains
+    assert c.width == pytest.approx(0.02) and c.frequency == 12 and c.compartments == (2, 1)
+    assert c.drive_stop == pytest.approx(2 / 12) and g.radius == pytest.approx(6e-4)
+    assert g.wall_restitution == 0.95 and rf.run.fillings[0].tolist() == [30, 10]
+
+
+def test_wrong_inputs(tmp_path):
+    base = ["run", "--grains", "40", "--periods", "2"]
+    user_error(*base, "--restitution", "1.5", "--out", tmp_path / "a.h5",
+               match="restitution=1.5 is out of range: restitution must be in (0, 1]")
+    user_error(*base, "--amplitude", "30", "--out", tmp_path / "a.h5", match="amplitude")
+    user_error(*base, "--compartments", "2y2", "--out", tmp_path / "a.h5", match="2x2")
+    user_error(*base, "--fillings", "1,2", "--out", tmp_path / "a.h5", match="fillings")
+    user_error("run", "--grains", "many", "--periods", "2", "--out", tmp_path / "a.h5",
+               match="invalid int value")
+    user_error(*base, "--out", tmp_path / "nofolder" / "a.h5", match="does not exist")
+    user_error(*base, match="--out")
+    user_error("info", tmp_path / "missing.h5", match="no such run file")
+    user_error("resume", tmp_path / "missing.h5", match="no such run file")
+    user_error("bogus", match="invalid choice")
+    (tmp_path / "text.h5").write_text("hello")
+    user_error("info", tmp_path / "text.h5", match="truncated or corrupt")
+
+
+def test_unwritable_folder(tmp_path):
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o500)
+    target = folder if os.geteuid() != 0 else "/proc"
+    try:
+        user_error("run", "--grains", "40", "--periods", "2", "--out", f"{target}/a.h5",
+                   match="a.h5")
+    finally:
+        folder.chmod(0o700)
+
+
+def test_truncated_file_refused(reference, tmp_path):
+    data = reference.read_bytes()
+    short = tmp_path / "short.h5"
+    short.write_bytes(data[: len(data) // 3])
+    user_error("info", short, match="short.h5")
+    user_error("resume", short, match="short.h5")
+
+
+def test_existing_output_is_not_overwritten(reference):
+    user_error("run", "--grains", "40", "--periods", "2", "--out", reference,
+               match="resume it")

@@ -74,9 +74,13 @@ def _sift_down(heap, hpos, key, k):
 @jit_inline
 def _reschedule(E, g):
     """Refresh grain g's heap key after its events changed."""
-    E.key[g] = min(E.t[g], E.cr_t[g])
-    _sift_up(E.heap, E.hpos, E.key, E.hpos[g])
-    _sift_down(E.heap, E.hpos, E.key, E.hpos[g])
+    new = min(E.t[g], E.cr_t[g])
+    old = E.key[g]
+    E.key[g] = new
+    if new < old:
+        _sift_up(E.heap, E.hpos, E.key, E.hpos[g])
+    elif new > old:
+        _sift_down(E.heap, E.hpos, E.key, E.hpos[g])
 
 
 # -- cells ----------------------------------------------------------------------------------------
@@ -164,6 +168,12 @@ def _wrap(c, n, periodic):
 def _scan_pairs(S, C, E, g, t_now, geom, sigma, periodic, x0, x1, y0, y1, z0, z1):
     """Offer grain g every partner in the cell block [x0, x1] x [y0, y1] x [z0, z1], given as
     offsets (-1, 0 or 1) from g's cell."""
+    best, partner = E.t[g], -1
+    pos, vel, t_upd, nxt = S.pos, S.vel, S.t_upd, C.nxt
+    xi, yi, zi = pos[g, 0], pos[g, 1], pos[g, 2]
+    ui, vi, wi, ti = vel[g, 0], vel[g, 1], vel[g, 2], t_upd[g]
+    box = geom[ph.G_LX] if periodic else 0.0
+    inv_box = geom[ph.G_INV_LX]
     n0, n1, n2 = C.ncell[0], C.ncell[1], C.ncell[2]
     b0, b1, b2 = C.gcell[g, 0], C.gcell[g, 1], C.gcell[g, 2]
     if periodic:
@@ -184,13 +194,34 @@ def _scan_pairs(S, C, E, g, t_now, geom, sigma, periodic, x0, x1, y0, y1, z0, z1
                 k = C.head[row + cx]
                 while k >= 0:
                     if k != g:
-                        t = ph.pair_contact_time(S.pos, S.vel, S.t_upd, g, k, geom, sigma, t_now)
-                        if t < E.t[g]:
-                            E.t[g] = t
-                            E.kind[g] = ph.EV_PAIR
-                            E.code[g] = k
-                            E.pc[g] = S.count[k]
-                    k = C.nxt[k]
+                        t = ph.pair_contact_time_scalar(
+                            xi, yi, zi, ui, vi, wi, ti, pos[k, 0], pos[k, 1], pos[k, 2],
+                            vel[k, 0], vel[k, 1], vel[k, 2], t_upd[k], box, inv_box, sigma, t_now)
+                        if t < best:
+                            best, partner = t, k
+                    k = nxt[k]
+    if partner >= 0:
+        E.t[g] = best
+        E.kind[g] = ph.EV_PAIR
+        E.code[g] = partner
+        E.pc[g] = S.count[partner]
+
+
+@jit
+def _predict_walls(S, E, g, geom, radius):
+    """Offer grain g the side walls, partitions, edges and pistons (a cell, not a box)."""
+    t0 = S.t_upd[g]
+    t, wk, wc = ph.wall_contact_time(S.pos[g, 0], S.pos[g, 1], S.pos[g, 2], S.vel[g, 0],
+                                     S.vel[g, 1], S.vel[g, 2], t0, geom, radius)
+    if t < E.t[g]:
+        E.t[g], E.kind[g], E.code[g] = t, wk, wc
+    for side in range(2):
+        t, progress, found = ph.piston_contact_time(S.pos[g, 2], S.vel[g, 2], t0, side,
+                                                     S.pfrom[g, side], E.t[g], geom, radius)
+        S.pfrom[g, side] = progress
+        if t < E.t[g]:
+            E.t[g], E.code[g] = t, side
+            E.kind[g] = ph.EV_PISTON if found else ph.EV_HORIZON
 
 
 @jit_inline
@@ -202,18 +233,7 @@ def predict(S, C, E, g, t_now, geom, params, periodic):
     E.code[g] = -1
     _scan_pairs(S, C, E, g, t_now, geom, 2.0 * radius, periodic, -1, 1, -1, 1, -1, 1)
     if not periodic:
-        t0 = S.t_upd[g]
-        t, wk, wc = ph.wall_contact_time(S.pos[g, 0], S.pos[g, 1], S.pos[g, 2], S.vel[g, 0],
-                                         S.vel[g, 1], S.vel[g, 2], t0, geom, radius)
-        if t < E.t[g]:
-            E.t[g], E.kind[g], E.code[g] = t, wk, wc
-        for side in range(2):
-            t, progress, found = ph.piston_contact_time(S.pos[g, 2], S.vel[g, 2], t0, side,
-                                                         S.pfrom[g, side], E.t[g], geom, radius)
-            S.pfrom[g, side] = progress
-            if t < E.t[g]:
-                E.t[g], E.code[g] = t, side
-                E.kind[g] = ph.EV_PISTON if found else ph.EV_HORIZON
+        _predict_walls(S, E, g, geom, radius)
     E.t[g] = max(E.t[g], t_now)
     _predict_crossing(S, C, E, g, periodic, t_now)
 

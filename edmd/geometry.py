@@ -261,6 +261,7 @@ class PeriodicBox:
         g = np.zeros(ph.G_SIZE)
         g[ph.G_KIND] = ph.KIND_BOX
         g[ph.G_LX] = g[ph.G_LY] = g[ph.G_LZ] = self.length
+        g[ph.G_INV_LX] = 1.0 / self.length
         g[ph.G_HALF_H] = -1.0
         g[ph.G_KX] = g[ph.G_KY] = 1
         g[ph.G_DRIVE_STOP] = math.inf

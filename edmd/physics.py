@@ -16,7 +16,7 @@ from .params import INERTIA_FACTOR
 
 # -- layout of the geometry array (built by edmd.geometry) ---------------------------------
 G_KIND, G_LX, G_LY, G_LZ, G_AMP, G_OMEGA, G_PERIOD, G_HALF_H, G_KX, G_KY, G_DRIVE_STOP, \
-    G_ZMIN, G_ZMAX, G_SIZE = range(14)
+    G_ZMIN, G_ZMAX, G_INV_LX, G_SIZE = range(15)
 KIND_CELL, KIND_BOX = 0, 1
 
 # -- event types -----------------------------------------------------------------------------
@@ -65,21 +65,31 @@ def pair_contact_time(pos, vel, t_upd, i, j, geom, sigma, t_image):
     selects a lattice shift, so the arithmetic, and the time found, do not depend on it as long
     as the chosen image is the one that collides.
     """
-    t_ref = max(t_upd[i], t_upd[j])
-    dti = t_ref - t_upd[i]
-    dtj = t_ref - t_upd[j]
-    dvx = vel[j, 0] - vel[i, 0]
-    dvy = vel[j, 1] - vel[i, 1]
-    dvz = vel[j, 2] - vel[i, 2]
-    dx = (pos[j, 0] + vel[j, 0] * dtj) - (pos[i, 0] + vel[i, 0] * dti)
-    dy = (pos[j, 1] + vel[j, 1] * dtj) - (pos[i, 1] + vel[i, 1] * dti)
-    dz = (pos[j, 2] + vel[j, 2] * dtj) - (pos[i, 2] + vel[i, 2] * dti)
-    if geom[G_KIND] == KIND_BOX:
-        box = geom[G_LX]
+    box = geom[G_LX] if geom[G_KIND] == KIND_BOX else 0.0
+    return pair_contact_time_scalar(
+        pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2], t_upd[i],
+        pos[j, 0], pos[j, 1], pos[j, 2], vel[j, 0], vel[j, 1], vel[j, 2], t_upd[j],
+        box, geom[G_INV_LX], sigma, t_image)
+
+
+@jit_inline
+def pair_contact_time_scalar(xi, yi, zi, uxi, uyi, uzi, ti, xj, yj, zj, uxj, uyj, uzj, tj,
+                             box, inv_box, sigma, t_image):
+    """:func:`pair_contact_time` on plain numbers (``box`` = 0: no periodic images)."""
+    t_ref = max(ti, tj)
+    dti = t_ref - ti
+    dtj = t_ref - tj
+    dvx = uxj - uxi
+    dvy = uyj - uyi
+    dvz = uzj - uzi
+    dx = (xj + uxj * dtj) - (xi + uxi * dti)
+    dy = (yj + uyj * dtj) - (yi + uyi * dti)
+    dz = (zj + uzj * dtj) - (zi + uzi * dti)
+    if box > 0.0:
         s = t_image - t_ref
-        dx -= box * _nearest_image((dx + dvx * s) / box)
-        dy -= box * _nearest_image((dy + dvy * s) / box)
-        dz -= box * _nearest_image((dz + dvz * s) / box)
+        dx -= box * _nearest_image((dx + dvx * s) * inv_box)
+        dy -= box * _nearest_image((dy + dvy * s) * inv_box)
+        dz -= box * _nearest_image((dz + dvz * s) * inv_box)
     b = dx * dvx + dy * dvy + dz * dvz
     if b >= 0.0:
         return INF
@@ -101,10 +111,10 @@ def pair_normal(pos, i, j, geom):
     dy = pos[j, 1] - pos[i, 1]
     dz = pos[j, 2] - pos[i, 2]
     if geom[G_KIND] == KIND_BOX:
-        box = geom[G_LX]
-        dx -= box * _nearest_image(dx / box)
-        dy -= box * _nearest_image(dy / box)
-        dz -= box * _nearest_image(dz / box)
+        box, inv = geom[G_LX], geom[G_INV_LX]
+        dx -= box * _nearest_image(dx * inv)
+        dy -= box * _nearest_image(dy * inv)
+        dz -= box * _nearest_image(dz * inv)
     r = math.sqrt(dx * dx + dy * dy + dz * dz)
     return dx / r, dy / r, dz / r
 
@@ -389,7 +399,10 @@ def wall_normal(x, y, z, kind, code, geom):
 
 @jit_inline
 def restitution_with_tc(eps, t, t_last_a, t_last_b, tc):
-    """The TC rule: the collision at t is elastic if a partner collided less than tc ago."""
-    if t - t_last_a < tc or t - t_last_b < tc:
+    """The TC rule: the collision at t is elastic if a partner collided less than tc ago.
+
+    Returns the restitution to use and whether the rule changed it.
+    """
+    if eps < 1.0 and (t - t_last_a < tc or t - t_last_b < tc):
         return 1.0, True
     return eps, False

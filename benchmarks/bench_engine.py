@@ -1,0 +1,123 @@
+"""Speed and memory of the event-driven engine (printed figures, not a test).
+
+    python benchmarks/bench_engine.py            # everything (about 20 min)
+    python benchmarks/bench_engine.py --quick    # small sizes only (about 2 min)
+    python benchmarks/bench_engine.py --paper    # the paper's run: N = 4200, 1200 periods
+
+CPU seconds (``time.process_time``) are reported beside wall seconds: on a shared machine
+they are the fairer measure of the engine itself. The first call of each kernel (numba
+compilation or cache load) is excluded by a warm-up run.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import resource
+import time
+
+import numpy as np
+
+import edmd
+
+TARGET_COLLISIONS_PER_S = 600_000       # issue 2: periodic elastic gas, N = 4000, phi = 0.1
+TARGET_PAPER_RUN_S = 180.0              # issue 2: N = 4200 x 1200 periods
+
+
+def box_for(n, phi, radius=0.5e-3):
+    """Periodic cube holding n grains at packing fraction phi."""
+    return edmd.PeriodicBox(length=(n * 4 / 3 * math.pi * radius**3 / phi) ** (1 / 3))
+
+
+def lattice_start(box, n, radius, rng):
+    """Simple cubic lattice with a small jitter (random sequential addition jams above ~0.3)."""
+    m = math.ceil(n ** (1 / 3))
+    a = box.length / m
+    if a < 2 * radius * 1.001:
+        raise ValueError("packing fraction too high for a cubic lattice start")
+    idx = np.stack(np.meshgrid(*[np.arange(m)] * 3, indexing="ij"), -1).reshape(-1, 3)[:n]
+    jitter = (a - 2 * radius) * 0.45 * (rng.random((n, 3)) - 0.5)
+    return (idx + 0.5) * a + jitter
+
+
+def timed(sim, **run_kw):
+    w0, c0 = time.perf_counter(), time.process_time()
+    run = sim.run(**run_kw, progress=False)
+    return run, time.perf_counter() - w0, time.process_time() - c0
+
+
+def bench_box(n, phi, collisions_per_grain=20):
+    rng = np.random.default_rng(1)
+    box = box_for(n, phi)
+    grains = edmd.Grains(n_grains=n, restitution=1.0)
+    sim = edmd.Simulation(box, grains, positions=lattice_start(box, n, grains.radius, rng),
+                          seed=1)
+    # melt the lattice and estimate the collision rate
+    run, _, _ = timed(sim, duration=2e-4)
+    rate = max(run.stats["collisions"], 1) / 2e-4
+    run, wall, cpu = timed(sim, duration=collisions_per_grain * n / 2 / rate)
+    return run.stats, wall, cpu
+
+
+def bench_cell(n, n_periods):
+    sim = edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains(n_grains=n), seed=1)
+    timed(sim, n_periods=1)
+    run, wall, cpu = timed(sim, n_periods=n_periods)
+    return run.stats, wall, cpu, run
+
+
+def memory_box(n):
+    """Peak resident memory [GB] of building an engine with n grains in a phi = 0.1 box."""
+    rng = np.random.default_rng(0)
+    box = box_for(n, 0.1)
+    grains = edmd.Grains(n_grains=n, restitution=1.0)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    sim = edmd.Simulation(box, grains, positions=lattice_start(box, n, grains.radius, rng))
+    sim.run(duration=1e-6, progress=False)
+    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return after / 1e6, (after - before) / 1e6
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes only")
+    ap.add_argument("--paper", action="store_true", help="only the paper's full run")
+    args = ap.parse_args()
+    print(f"machine: {platform.processor() or platform.machine()}, {platform.system()}, "
+          f"python {platform.python_version()}, numpy {np.__version__}")
+    # warm-up: compile or load every kernel
+    edmd.Simulation(box_for(200, 0.1), edmd.Grains(n_grains=200), seed=0).run(duration=1e-4)
+    edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains(n_grains=50), seed=0).run(n_periods=1)
+
+    if not args.paper:
+        print("\nperiodic elastic gas (20 collisions per grain)")
+        print(f"{'N':>7} {'phi':>5} {'coll/s (cpu)':>13} {'coll/s (wall)':>14} {'events/coll':>12}")
+        sizes = (1000, 4000) if args.quick else (1000, 4000, 16000, 64000)
+        for phi in (0.1, 0.3):
+            for n in sizes:
+                st, wall, cpu = bench_box(n, phi)
+                line = (f"{n:>7} {phi:>5} {st['collisions'] / cpu:>13.3g} "
+                        f"{st['collisions'] / wall:>14.3g} {st['events'] / st['collisions']:>12.2f}")
+                if n == 4000 and phi == 0.1:
+                    line += f"   target {TARGET_COLLISIONS_PER_S:.0f}: ratio " \
+                            f"{st['collisions'] / cpu / TARGET_COLLISIONS_PER_S:.2f}"
+                print(line, flush=True)
+        print("\npaper cell (2 x 2, L = 50 mm, A = 5 mm, f = 10 Hz, gas state from a uniform start)")
+        print(f"{'N':>7} {'s/period (cpu)':>15} {'s/period (wall)':>16} {'events/period':>14}")
+        for n in ((1000, 4200) if args.quick else (1000, 4200, 10000)):
+            st, wall, cpu, _ = bench_cell(n, 5 if args.quick else 10)
+            k = 5 if args.quick else 10
+            print(f"{n:>7} {cpu / k:>15.3f} {wall / k:>16.3f} {st['events'] / k:>14.3g}", flush=True)
+        if not args.quick:
+            total, delta = memory_box(1_000_000)
+            print(f"\nN = 1e6 grains in a periodic box: peak RSS {total:.2f} GB "
+                  f"(+{delta:.2f} GB for the engine; target 2 GB)")
+    if args.paper or not args.quick:
+        st, wall, cpu, run = bench_cell(4200, 1200)
+        print(f"\npaper run N = 4200 x 1200 periods: {wall:.0f} s wall, {cpu:.0f} s cpu "
+              f"(target {TARGET_PAPER_RUN_S:.0f} s: ratio {cpu / TARGET_PAPER_RUN_S:.2f}); "
+              f"{st['events'] / 1200:.3g} events/period, final fillings {run.fillings[-1].tolist()}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,52 @@
+"""Quick start: grains in the paper's four-compartment SpaceGrains cell, and a figure.
+
+    python examples/quickstart.py [--grains 2000] [--periods 100] [--out quickstart.png]
+
+Runs the event-driven engine on the paper's cell (30 x 30 mm, L = 50 mm, A = 5 mm, f = 10 Hz,
+partitions 30 mm high), prints what happened and writes the fillings of the four
+compartments against time beside a top view of the grains (coloured by compartment).
+"""
+import argparse
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+import edmd  # noqa: E402
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--grains", type=int, default=2000)
+    ap.add_argument("--periods", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--out", default="quickstart.png")
+    args = ap.parse_args(argv)
+
+    cell = edmd.SpaceGrainsCell()                      # the paper's cell, SI units
+    grains = edmd.Grains(n_grains=args.grains)         # R = 0.5 mm, eps = 0.9
+    sim = edmd.Simulation(cell, grains, seed=args.seed)
+    run = sim.run(n_periods=args.periods)
+    print(run)
+    print({k: (round(v, 3) if isinstance(v, float) else v) for k, v in run.stats.items()})
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4), gridspec_kw={"width_ratios": [2, 1]})
+    run.plot(ax=ax1)
+    ax1.set_title(f"N = {args.grains}: grains per compartment")
+    pos, comp = sim.positions * 1e3, sim.compartments()
+    ax2.scatter(pos[:, 0], pos[:, 1], c=comp, s=2, cmap="tab10", vmin=0, vmax=9)
+    lx, ly = (e * 1e3 for e in cell.extent)
+    for j in range(1, cell.compartments[0]):
+        ax2.axvline(j * lx / cell.compartments[0], color="k", lw=1)
+    for j in range(1, cell.compartments[1]):
+        ax2.axhline(j * ly / cell.compartments[1], color="k", lw=1)
+    ax2.set(xlim=(0, lx), ylim=(0, ly), aspect="equal", xlabel="x [mm]", ylabel="y [mm]",
+            title=f"top view at t = {sim.time:.1f} s")
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=120)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -112,6 +112,7 @@ class _Point:
     tangent: np.ndarray
     eigenvalues: np.ndarray
     det_sign: float
+    signature: tuple = ()
 
     @property
     def n_unstable(self) -> int:
@@ -135,7 +136,14 @@ class _BranchPoint:
 
 
 class _Continuation:
-    """The system g(n) = Q^T C^T F(n) = 0 and the continuation machinery."""
+    """The system g(n) = Q^T C^T F(n) = 0 and the continuation machinery.
+
+    The diagram is built as a graph: branch points are its nodes, branches its edges (a
+    branch runs from a node, or from the start, to the next node, or to the end of the N
+    range or of the domain n >= 0). Every edge is computed once: its images under the
+    permutation symmetries of C are stored by permuting it, and every node keeps the
+    directions of the edges already attached to it, which are not followed again.
+    """
 
     def __init__(self, flux, C, n_range, options):
         self.flux = flux
@@ -143,6 +151,8 @@ class _Continuation:
         self.K = C.shape[0]
         self.Q = conserving_basis(self.K)
         self.QtCt = self.Q.T @ C.T
+        self.abs_QtCt = np.abs(self.QtCt)
+        self.qtct_norm = float(np.linalg.norm(self.QtCt, 2))
         self.n_range = n_range
         self.width = n_range[1] - n_range[0]
         self.options = options
@@ -150,6 +160,10 @@ class _Continuation:
         self.points: list[SpecialPoint] = []
         self.branch_points: list[_BranchPoint] = []
         self.symmetries = _automorphisms(C) if self.K <= options.max_subset_size else [np.arange(self.K)]
+        self.breakpoints = np.asarray(flux.breakpoints, dtype=float)
+        self.node_tol = 1e-6 * self.width  # two located branch points closer than this are one
+        self.edge_tol = 1e-5 * self.width  # a point closer than this to a stored branch lies on it
+        self._stored_points = np.empty((0, self.K))
 
     # -- the system ---------------------------------------------------------------------
     def g(self, x):
@@ -165,10 +179,24 @@ class _Continuation:
         return eig[np.argsort(-eig.real, kind="stable")]
 
     def correct(self, x, normal, base, value, max_newton=None):
-        """Newton on g(x) = 0, normal . (x - base) = value; returns (x, iterations) or None."""
+        """Newton on g(x) = 0, normal . (x - base) = value; returns (x, iterations) or None.
+
+        Converged when the last correction is below ``newton_tol`` (relative) or when the
+        residual is at the rounding level of evaluating g. The second test matters next to
+        a branch point: there the bordered Jacobian is nearly singular and amplifies the
+        rounding noise of the residual into corrections far above the tolerance that never
+        shrink (Newton has converged, its steps are noise), so a step test alone never
+        succeeds.
+        """
         scale = max(1.0, float(np.abs(x).max()))
+        eps = np.finfo(float).eps
         for iteration in range(1, (max_newton or self.options.max_newton) + 1):
-            residual = np.append(self.g(x), normal @ (x - base) - value)
+            with np.errstate(over="ignore", invalid="ignore"):
+                flux = self.flux(x)
+            residual = np.append(self.QtCt @ flux, normal @ (x - base) - value)
+            floor = 64 * eps * np.append(self.abs_QtCt @ np.abs(flux), np.abs(normal) @ np.abs(x - base) + abs(value))
+            if iteration > 1 and np.all(np.abs(residual) <= floor):
+                return x, iteration - 1
             try:
                 dx = np.linalg.solve(np.vstack([self.dg(x), normal]), residual)
             except np.linalg.LinAlgError:
@@ -191,31 +219,62 @@ class _Continuation:
             t = np.linalg.solve(np.vstack([self.dg(x), previous]), np.eye(self.K)[-1])
         except np.linalg.LinAlgError:
             t = self.null_vectors(x, 1)[:, 0]
+        if not np.all(np.isfinite(t)) or not np.linalg.norm(t) > 0:
+            t = self.null_vectors(x, 1)[:, 0]
         t = t / np.linalg.norm(t)
         return t if t @ previous >= 0 else -t
 
     def point(self, x, previous_tangent):
         t = self.tangent(x, previous_tangent)
         det = np.linalg.det(np.vstack([self.dg(x), t]))
-        return _Point(x=x, tangent=t, eigenvalues=self.eigenvalues(x), det_sign=float(np.sign(det)))
+        return _Point(x=x, tangent=t, eigenvalues=self.eigenvalues(x), det_sign=float(np.sign(det)),
+                      signature=self.signature(x))
 
-    def on_kink(self, x):
+    def signature(self, x) -> tuple:
+        """Per compartment: the sign of F'(n_i) and the interval of n_i between breakpoints.
+
+        With a one-dimensional kernel of C^T, Dg = Q^T C^T diag(F'(n)) loses rank (a branch
+        point) only where two or more F'(n_i) vanish together, and the system is non-smooth
+        only where some n_i sits on a breakpoint: every branch point makes this signature
+        change, whatever the eigenvalues do (an even number of eigenvalues crossing leaves
+        det unchanged; eigenvalues crossing in opposite directions leave their count).
+        """
+        with np.errstate(over="ignore", invalid="ignore"):
+            slope = np.sign(self.flux.derivative(x))
+        return (*slope.astype(int).tolist(), *np.searchsorted(self.breakpoints, x).tolist())
+
+    @staticmethod
+    def state(p: _Point) -> tuple:
+        """All the test functions watched between two points."""
+        return (p.dn_total > 0, p.det_sign, p.n_unstable, p.signature)
+
+    def on_breakpoints(self, x) -> int:
+        """Number of compartments whose filling sits on a breakpoint of F (a kink)."""
+        if self.breakpoints.size == 0:
+            return 0
         tol = 1e-7 * max(1.0, self.width)
-        return any(np.any(np.abs(x - b) < tol) for b in self.flux.breakpoints)
+        return int(np.sum(np.any(np.abs(x[:, None] - self.breakpoints[None, :]) < tol, axis=1)))
 
     # -- events -------------------------------------------------------------------------
-    def locate(self, a: _Point, b: _Point, step: float, s_a: float, branch_index: int):
-        """Bisect the interval (a, b) for the event that changed a test function."""
-        fold = a.dn_total * b.dn_total < 0
-        if fold:
-            def side(p):
-                return p.dn_total * a.dn_total > 0
-        elif a.det_sign != b.det_sign:
-            def side(p):
-                return p.det_sign == a.det_sign
-        else:
-            def side(p):
-                return p.n_unstable == a.n_unstable
+    def locate(self, a: _Point, b: _Point, step: float, s_a: float, slope_scale: float):
+        """Bisect the interval (a, b) for the event that changed a test function.
+
+        Returns (SpecialPoint with branch -1, tangent on the side of ``a``, whether it is a
+        node of the graph: a branch point). The kind is decided from the located point:
+
+        - two or more fillings on breakpoints of F: several pieces of the system meet, a
+          ``"branch"`` point (non-smooth);
+        - one filling on a breakpoint: N turning back there is a non-smooth ``"fold"``,
+          otherwise eigenvalues jump across 0 without any branching: a ``"kink"``;
+        - smooth: N turning back alone is a ``"fold"``; eigenvalues crossing 0 while N keeps
+          its direction, or more than one crossing with the fold, a ``"branch"``; a complex
+          pair crossing with no zero eigenvalue a ``"hopf"``.
+        """
+        reference = self.state(a)
+
+        def side(p):
+            return self.state(p) == reference
+
         lo, hi = 0.0, step
         p_lo, p_hi = a, b
         while hi - lo > self.options.bisection_tol * self.width:
@@ -232,21 +291,33 @@ class _Continuation:
         found = self.correct(a.x + mid * a.tangent, a.tangent, a.x, mid, max_newton=_LOCATE_NEWTON)
         x = found[0] if found is not None else 0.5 * (p_lo.x + p_hi.x)
         eig = self.eigenvalues(x)
-        smooth = not self.on_kink(x)
-        jump = abs(b.n_unstable - a.n_unstable)
+        kinks = self.on_breakpoints(x)
+        smooth = kinks == 0
+        # Singular values of Dg against |Q^T C^T| times the largest |F'| met on the branch:
+        # relative to Dg(x) itself they would all look fine where every F'(n_i) vanishes.
+        singular = np.linalg.svd(self.dg(x), compute_uv=False)
+        rank_drop = int(np.sum(singular < 1e-6 * self.qtct_norm * max(slope_scale, 1e-300)))
+        # and, exactly: the compartments whose F' changes sign inside the final interval
+        crossing = sum(u != v for u, v in zip(p_lo.signature[: self.K], p_hi.signature[: self.K]))
+        rank_drop = max(rank_drop, crossing - 1)
+        fold = p_lo.dn_total * p_hi.dn_total < 0
+        jump = abs(p_hi.n_unstable - p_lo.n_unstable)
         scale = max(np.abs(a.eigenvalues).max(), np.abs(b.eigenvalues).max(), 1e-300)
-        near_zero = int(np.sum(np.abs(eig) < 1e-4 * scale))
-        if fold:
-            kind, multiplicity = "fold", 1
-        elif smooth and not near_zero and np.any(np.abs(eig.imag) > 1e-4 * scale):
+        if rank_drop >= 1 or kinks >= 2:
+            kind, multiplicity = "branch", max(rank_drop, kinks - 1, 1)
+        elif fold:
+            kind, multiplicity = "fold", 1  # smooth, or a corner of N at a kink (smooth=False)
+        elif kinks == 1 and jump:
+            kind, multiplicity = "kink", jump  # eigenvalues jump across 0, nothing branches
+        elif jump and np.any(np.abs(eig.imag) > 1e-4 * scale):
             kind, multiplicity = "hopf", 2
-        else:  # real eigenvalues cross 0 (smooth) or jump across it (at a kink of F)
-            kind, multiplicity = "branch", max(near_zero if smooth else 0, jump, 1)
+        else:
+            kind, multiplicity = None, 0  # a compartment changed piece: not a special point
         converged = hi - lo <= self.options.bisection_tol * self.width
         point = SpecialPoint(
-            kind=kind,
+            kind=kind or "",
             fillings=x,
-            branch=branch_index,
+            branch=-1,
             arclength=s_a + mid,
             bracket=np.array([s_a + lo, s_a + hi]),
             bracket_fillings=np.stack([p_lo.x, p_hi.x]),
@@ -255,83 +326,103 @@ class _Continuation:
             eigenvalues=eig,
             located=converged,
         )
-        return point, p_lo.tangent, converged
+        return (point if kind is not None else None), p_lo.tangent, kind == "branch", p_hi
 
-    def find_branch_point(self, x, tol):
+    def find_branch_point(self, x):
         for known in self.branch_points:
-            if np.linalg.norm(known.x - x) < tol:
+            if np.abs(known.x - x).max() < self.node_tol:
                 return known
         return None
 
-    def register(self, point: SpecialPoint, tangent_in, tangent_out, converged: bool) -> None:
-        """Record a special point; a branch point already known only gains explored directions."""
-        if point.kind != "branch":
-            self.points.append(point)
-            return
-        spread = np.linalg.norm(point.bracket_fillings[1] - point.bracket_fillings[0])
-        known = self.find_branch_point(point.fillings, max(1e-5 * self.width, 10 * spread))
+    def node(self, point: SpecialPoint, tangent) -> _BranchPoint:
+        """The graph node at a located branch point (new or already known)."""
+        known = self.find_branch_point(point.fillings)
         if known is not None:
-            known.explored.extend([-tangent_in, tangent_out])
-            return
+            return known
         self.points.append(point)
-        self.branch_points.append(
-            _BranchPoint(
-                index=len(self.points) - 1,
-                x=point.fillings,
-                tangent=tangent_in,
-                multiplicity=point.multiplicity,
-                smooth=point.smooth,
-                explored=[-tangent_in, tangent_out],
-            )
-        )
+        bp = _BranchPoint(index=len(self.points) - 1, x=point.fillings, tangent=tangent, multiplicity=point.multiplicity,
+                          smooth=point.smooth, explored=[])
+        self.branch_points.append(bp)
+        return bp
 
-    def commit(self, points, arclength, events, origin: _BranchPoint | None) -> None:
-        """Store a branch, its special points, and their images under the symmetries of C."""
+    def on_stored_branch(self, x) -> bool:
+        """Whether x lies on a branch already stored (within ``edge_tol`` of its points or segments)."""
+        if not self.branches:
+            return False
+        for branch in self.branches:
+            f = branch.fillings
+            a, b = f[:-1], f[1:]
+            ab = b - a
+            length2 = np.einsum("ij,ij->i", ab, ab)
+            w = np.clip(np.einsum("ij,ij->i", x - a, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+            if np.min(np.abs(a + w[:, None] * ab - x).max(axis=1)) < self.edge_tol:
+                return True
+        return False
+
+    def commit(self, points, arclength, events, origin: _BranchPoint | None, end: _BranchPoint | None, end_tangent):
+        """Store an edge and its images under the symmetries of C, with their folds and kinks.
+
+        ``events`` are the folds, kinks and Hopf points met on the way; ``end`` the node
+        where the edge stopped (its arrival direction is marked explored there, and at
+        every image of it).
+        """
         fillings = np.array([p.x for p in points])
         eigenvalues = np.array([p.eigenvalues for p in points])
-        probe = [0, len(points) // 2, -1]
-        tol = 1e-6 * self.width
+        probe = fillings[[1 if len(fillings) > 2 else 0, len(fillings) // 2, -2 if len(fillings) > 2 else -1]]
         seen: list[np.ndarray] = []
+        start_direction = points[1].x - points[0].x
+        start_direction /= np.linalg.norm(start_direction)
         for perm in self.symmetries:
             image = fillings[:, perm]
-            if any(np.abs(image[probe] - other[probe]).max() < tol for other in seen):
+            if any(np.abs(image[[1 if len(image) > 2 else 0]] - other).max() < self.edge_tol for other in seen):
                 continue
-            seen.append(image)
+            if any(np.abs(probe[:, perm] - p).max() < self.edge_tol for p in seen):
+                continue
+            seen.append(image[[1 if len(image) > 2 else 0]])
             origin_index = -1
             if origin is not None:
-                origin_image = self.find_branch_point(origin.x[perm], tol)
-                origin_index = origin_image.index if origin_image is not None else origin.index
-                if origin_image is not None:
-                    origin_image.explored.append(points[0].tangent[perm])
+                origin_image = self.find_branch_point(origin.x[perm])
+                if origin_image is None:
+                    origin_image = self._image_node(origin, perm)
+                origin_image.explored.append(start_direction[perm])
+                origin_index = origin_image.index
             index = len(self.branches)
+            if end is not None:
+                if self.points[end.index].branch < 0:
+                    self.points[end.index] = _moved(self.points[end.index], np.arange(self.K), index)
+                end_image = self.find_branch_point(end.x[perm])
+                if end_image is None:
+                    end_image = self._image_node(end, perm)
+                end_image.explored.append(-end_tangent[perm])
             self.branches.append(Branch(fillings=image, eigenvalues=eigenvalues, arclength=np.asarray(arclength), origin=origin_index))
-            for point, tangent_in, tangent_out, converged in events:
-                moved = SpecialPoint(
-                    kind=point.kind,
-                    fillings=point.fillings[perm],
-                    branch=index,
-                    arclength=point.arclength,
-                    bracket=point.bracket,
-                    bracket_fillings=point.bracket_fillings[:, perm],
-                    multiplicity=point.multiplicity,
-                    smooth=point.smooth,
-                    eigenvalues=point.eigenvalues,
-                    located=point.located,
-                )
-                self.register(moved, tangent_in[perm], tangent_out[perm], converged)
+            for point in events:
+                self.points.append(_moved(point, perm, index))
 
-    # -- one branch ---------------------------------------------------------------------
-    def follow(self, start: _Point, prefix: list[_Point] = ()):
-        """Continue from ``start`` along its tangent until the range or the domain ends.
+    def _image_node(self, bp: _BranchPoint, perm) -> _BranchPoint:
+        """The node at the image of ``bp`` under a symmetry (recorded as a branch point)."""
+        source = self.points[bp.index]
+        self.points.append(_moved(source, perm, source.branch))
+        image = _BranchPoint(index=len(self.points) - 1, x=bp.x[perm], tangent=bp.tangent[perm],
+                             multiplicity=bp.multiplicity, smooth=bp.smooth, explored=[e[perm] for e in bp.explored])
+        self.branch_points.append(image)
+        return image
 
-        Returns the points, their arclengths and the located events.
+    # -- one edge -----------------------------------------------------------------------
+    def follow(self, start: _Point, head: _Point | None = None):
+        """Continue from ``start`` along its tangent to the next branch point or the end.
+
+        ``head`` is the branch point the edge leaves (its first point, not tested for
+        events: the test functions are degenerate there). Returns the points, their
+        arclengths, the folds, kinks and Hopf points on the way, and the end node (or
+        None) with the tangent of arrival.
         """
         opts = self.options
-        points = [*prefix, start]
-        arclength = [0.0] * len(prefix) + [float(np.linalg.norm(start.x - prefix[-1].x)) if prefix else 0.0]
+        points = [start] if head is None else [head, start]
+        arclength = [0.0] if head is None else [0.0, float(np.linalg.norm(start.x - head.x))]
         events = []
         step = opts.initial_step * self.width
         current = start
+        slope_scale = float(np.abs(self.flux.derivative(start.x)).max())
         n_lo, n_hi = self.n_range
         for _ in range(opts.max_steps):
             found = self.correct(current.x + step * current.tangent, current.tangent, current.x, step)
@@ -350,25 +441,49 @@ class _Continuation:
                 if step < opts.min_step * self.width:
                     break
                 continue
-            if (current.dn_total * new.dn_total < 0 or current.det_sign != new.det_sign
-                    or current.n_unstable != new.n_unstable):
-                point, tangent_in, converged = self.locate(current, new, step, arclength[-1], -1)
-                events.append((point, tangent_in, new.tangent, converged))
+            slope_scale = max(slope_scale, float(np.abs(self.flux.derivative(new.x)).max()))
+            sub, s_sub, sub_step = current, arclength[-1], step
+            for _event in range(4 * self.K):  # several events may share one step
+                if self.state(sub) == self.state(new) or sub_step <= 0:
+                    break
+                point, tangent_in, is_node, after = self.locate(sub, new, sub_step, s_sub, slope_scale)
+                if is_node:
+                    end = self.node(point, tangent_in)
+                    if head is not None and np.abs(end.x - head.x).max() < self.node_tol:
+                        end = None  # the starting point itself (a step straddling it)
+                    else:
+                        points.append(_Point(x=end.x, tangent=tangent_in, eigenvalues=self.eigenvalues(end.x), det_sign=0.0))
+                        arclength.append(point.arclength)
+                        return points, arclength, events, end, tangent_in
+                elif point is not None:
+                    events.append(point)
+                if after is new:
+                    break
+                s_sub = s_sub + float((after.x - sub.x) @ sub.tangent)
+                sub_step = float((new.x - after.x) @ after.tangent)
+                sub = after
             points.append(new)
             arclength.append(arclength[-1] + step)
+            slope_scale = max(slope_scale, float(np.abs(self.flux.derivative(new.x)).max()))
             current = new
             n_total = current.x.sum()
             if n_total > n_hi or n_total < n_lo:
                 break
-            if len(points) > 5 and np.linalg.norm(current.x - start.x) < step:
+            if len(points) > 5 and np.linalg.norm(current.x - points[0].x) < step:
                 break  # closed loop
             if iterations <= 3:
                 step = min(1.6 * step, opts.max_step * self.width)
-        return points, arclength, events
+        return points, arclength, events, None, None
 
     # -- branch switching ---------------------------------------------------------------
     def directions(self, bp: _BranchPoint) -> list[np.ndarray]:
-        """Unit directions to switch along at a branch point (orthogonal to its tangent)."""
+        """Unit directions to switch along at a branch point.
+
+        The tangent of the edge that found it (to go on through), the near-null space of
+        Dg orthogonal to it (smooth points) or the whole conserving subspace (kinks), their
+        pairwise combinations and the projections of the symmetry-adapted directions
+        e_S - |S|/K.
+        """
         t = bp.tangent
         basis = self.null_vectors(bp.x, bp.multiplicity + 1) if bp.smooth else self.Q
         basis = basis - np.outer(t, t @ basis)
@@ -376,7 +491,7 @@ class _Continuation:
         basis = u[:, s > 1e-8 * s.max()]
         if bp.smooth:
             basis = basis[:, : bp.multiplicity]
-        candidates = list(basis.T)
+        candidates = [t, *basis.T]
         if basis.shape[1] > 1:
             candidates += [(a + sign * b) / np.sqrt(2) for a, b in itertools.combinations(basis.T, 2) for sign in (1, -1)]
             if self.K <= self.options.max_subset_size:
@@ -395,7 +510,7 @@ class _Continuation:
         return unique
 
     def switch(self, bp: _BranchPoint) -> None:
-        """Seek and follow every new branch through a branch point."""
+        """Seek and follow every edge through a branch point not explored yet."""
         offset = self.options.switch_offset * self.width
         head_eigenvalues = self.eigenvalues(bp.x)
         for d in self.directions(bp):
@@ -410,12 +525,14 @@ class _Continuation:
                 if not 0.1 * offset < distance < 10 * offset:
                     continue
                 u = r / distance
-                if any(u @ e > 0.98 for e in bp.explored):
+                if any(u @ e > 0.98 for e in bp.explored) or self.on_stored_branch(found[0]):
                     continue
-                tangent = self.tangent(found[0], u)
+                bp.explored.append(u)
                 head = _Point(x=bp.x, tangent=u, eigenvalues=head_eigenvalues, det_sign=0.0)
-                points, arclength, events = self.follow(self.point(found[0], tangent), prefix=[head])
-                self.commit(points, arclength, events, origin=bp)
+                points, arclength, events, end, end_tangent = self.follow(self.point(found[0], u), head=head)
+                if self.on_stored_branch(points[len(points) // 2].x):
+                    continue  # reached another way (a safety net: direction tests should catch it)
+                self.commit(points, arclength, events, origin=bp, end=end, end_tangent=end_tangent)
 
     # -- the whole diagram --------------------------------------------------------------
     def run(self) -> BifurcationDiagram:
@@ -430,12 +547,39 @@ class _Continuation:
         found = self.correct(x0, np.ones(self.K) / np.sqrt(self.K), x0, 0.0)
         if found is None:
             raise ValueError(f"no stationary state found near the homogeneous filling at N = {n_lo!r}")
-        self.commit(*self.follow(self.point(found[0], pi / np.linalg.norm(pi))), origin=None)
+        points, arclength, events, end, end_tangent = self.follow(self.point(found[0], pi / np.linalg.norm(pi)))
+        self.commit(points, arclength, events, origin=None, end=end, end_tangent=end_tangent)
         done = 0
         while done < len(self.branch_points) and len(self.branches) < self.options.max_branches:
             self.switch(self.branch_points[done])
             done += 1
+        for bp in self.branch_points:  # a branch point is listed once, on the first branch through it
+            point = self.points[bp.index]
+            if point.branch < 0:
+                self.points[bp.index] = _moved(point, np.arange(self.K), self._first_branch_through(bp.x))
         return BifurcationDiagram(branches=self.branches, special_points=self.points, n_range=self.n_range)
+
+    def _first_branch_through(self, x) -> int:
+        for index, branch in enumerate(self.branches):
+            if np.min(np.abs(branch.fillings - x).max(axis=1)) < self.node_tol:
+                return index
+        return -1
+
+
+def _moved(point: SpecialPoint, perm, branch: int) -> SpecialPoint:
+    """The image of a special point under a permutation of the compartments, on ``branch``."""
+    return SpecialPoint(
+        kind=point.kind,
+        fillings=point.fillings[perm],
+        branch=branch,
+        arclength=point.arclength,
+        bracket=point.bracket,
+        bracket_fillings=point.bracket_fillings[:, perm],
+        multiplicity=point.multiplicity,
+        smooth=point.smooth,
+        eigenvalues=point.eigenvalues,
+        located=point.located,
+    )
 
 
 def _automorphisms(C, atol: float = 1e-9) -> list[np.ndarray]:

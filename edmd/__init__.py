@@ -11,8 +11,9 @@ from .io import RunFileError, export_xyz, load, read_run_file
 from .params import Grains, SoftContact
 from .run import Run
 from .simulation import Simulation
+from .sweep import SweepResult, sweep
 
 __version__ = "0.1.0"
 __all__ = ["EventEngine", "Grains", "PeriodicBox", "Run", "RunFileError", "Simulation",
-           "SoftContact", "SpaceGrainsCell", "StalledRunError", "__version__", "export_xyz",
-           "load", "read_run_file"]
+           "SoftContact", "SpaceGrainsCell", "StalledRunError", "SweepResult", "__version__",
+           "export_xyz", "load", "read_run_file", "sweep"]

@@ -30,6 +30,36 @@ def _engine_class(engine):
                      "'oracle' (or an engine class)")
 
 
+def split_parameters(parameters):
+    """Container, grains, engine name, engine options and fillings from plain named parameters.
+
+    See :meth:`Simulation.from_parameters` for the names; raises ``ValueError`` naming an
+    unknown parameter or a value out of range.
+    """
+    params = dict(parameters)
+    kind = params.pop("container", "cell")
+    containers = {"cell": SpaceGrainsCell, "box": PeriodicBox}
+    if kind not in containers:
+        raise ValueError(f"container={kind!r} must be 'cell' or 'box'")
+    ccls = containers[kind]
+    engine = params.pop("engine", "event")
+    engine_options = params.pop("engine_options", None)
+    fillings = params.pop("fillings", None)
+    c_names = {f.name for f in dataclasses.fields(ccls)}
+    g_names = {f.name for f in dataclasses.fields(Grains)}
+    unknown = sorted(set(params) - c_names - g_names)
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {unknown}: allowed are {sorted(c_names | g_names)}"
+                         " and container, engine, engine_options, fillings")
+    if "n_grains" not in params:
+        raise ValueError("n_grains is missing: it must be given (an integer >= 1)")
+    if "compartments" in params:
+        params["compartments"] = tuple(params["compartments"])
+    container = ccls(**{k: v for k, v in params.items() if k in c_names})
+    grains = Grains(**{k: v for k, v in params.items() if k in g_names})
+    return container, grains, engine, engine_options, fillings
+
+
 class Simulation:
     """Grains in a container, advanced by an engine.
 
@@ -93,25 +123,7 @@ class Simulation:
         seed : int, optional
             Seed of the initial state.
         """
-        params = dict(parameters)
-        kind = params.pop("container", "cell")
-        containers = {"cell": SpaceGrainsCell, "box": PeriodicBox}
-        if kind not in containers:
-            raise ValueError(f"container={kind!r} must be 'cell' or 'box'")
-        ccls = containers[kind]
-        engine = params.pop("engine", "event")
-        engine_options = params.pop("engine_options", None)
-        fillings = params.pop("fillings", None)
-        c_names = {f.name for f in dataclasses.fields(ccls)}
-        g_names = {f.name for f in dataclasses.fields(Grains)}
-        unknown = sorted(set(params) - c_names - g_names)
-        if unknown:
-            raise ValueError(f"unknown parameter(s) {unknown}: allowed are {sorted(c_names | g_names)}"
-                             " and container, engine, engine_options, fillings")
-        if "compartments" in params:
-            params["compartments"] = tuple(params["compartments"])
-        container = ccls(**{k: v for k, v in params.items() if k in c_names})
-        grains = Grains(**{k: v for k, v in params.items() if k in g_names})
+        container, grains, engine, engine_options, fillings = split_parameters(parameters)
         return cls(container, grains, seed=seed, engine=engine, fillings=fillings,
                    engine_options=engine_options)
 

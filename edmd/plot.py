@@ -1,0 +1,164 @@
+"""Pictures of runs and of the cell: fillings against time, top views of the compartments
+(the paper's Fig. 3), a 3D snapshot, all coloured by compartment. Paper units (mm, periods).
+
+matplotlib is imported when a function is called, not with the module.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import PeriodicBox
+
+MM = 1e3
+
+
+def compartment_colours(n_compartments: int) -> list:
+    """One colour per compartment (matplotlib's tab10/tab20 cycle)."""
+    import matplotlib
+    cmap = matplotlib.colormaps["tab10" if n_compartments <= 10 else "tab20"]
+    return [cmap(c % cmap.N) for c in range(n_compartments)]
+
+
+def fillings(runs, ax=None):
+    """Fillings n_i against t / T of one or several runs; returns the Axes."""
+    import matplotlib.pyplot as plt
+    runs = [runs] if hasattr(runs, "fillings") else list(runs)
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3.5))
+    colours = compartment_colours(runs[0].n_compartments)
+    for r, run in enumerate(runs):
+        period = run.metadata.get("period")
+        x = run.times / period if period else run.times
+        for c in range(run.n_compartments):
+            ax.plot(x, run.fillings[:, c], lw=1, color=colours[c], alpha=1.0 if r == 0 else 0.5,
+                    label=f"n{c + 1}" if r == 0 else None)
+    ax.set_xlabel("t / T" if runs[0].metadata.get("period") else "t [s]")
+    ax.set_ylabel("grains in compartment")
+    ax.legend(loc="best", fontsize="small", ncol=2)
+    return ax
+
+
+def frame(rf, index: int = -1):
+    """Positions (n, 3) [m] of snapshot ``index`` of a run file (the checkpoint state when it
+    has no snapshot) and a label with the time in periods."""
+    from .io import positions_at_checkpoint
+    period = getattr(rf.container, "period", None)
+    s = rf.snapshots
+    if len(s):
+        if not -len(s) <= index < len(s):
+            raise ValueError(f"frame={index} is out of range: the file holds {len(s)} "
+                             f"snapshots (frame in [{-len(s)}, {len(s) - 1}])")
+        pos, t = s.position[index], float(s.time[index])
+    else:
+        pos, t = positions_at_checkpoint(rf), rf.checkpoint.time
+    label = f"t = {t / period:g} T" if period else f"t = {t:g} s"
+    return pos, label
+
+
+def _disks(ax, xy, radius, colour):
+    from matplotlib.collections import EllipseCollection
+    d = 2 * radius * MM
+    ax.add_collection(EllipseCollection(d, d, 0.0, units="xy", offsets=xy * MM,
+                                        offset_transform=ax.transData, facecolors=[colour],
+                                        edgecolors="k", linewidths=0.2))
+
+
+def topview(positions, container, radius, fig=None, title=None):
+    """Top view (x, y) of each compartment, the paper's Fig. 3: one panel per compartment in
+    the cell's layout, grains drawn to scale [mm] and coloured by compartment.
+
+    Returns the (m, k) array of Axes (row 0 at the top, i.e. the largest y).
+    """
+    import matplotlib.pyplot as plt
+    positions = np.asarray(positions)
+    (k, m) = container.compartments
+    K = k * m
+    if fig is None:
+        fig = plt.figure(figsize=(2.6 * k, 2.6 * m))
+    axes = np.array(fig.subplots(m, k, squeeze=False))
+    comp = container.compartment_of(positions)
+    colours = compartment_colours(K)
+    cx, cy = container.compartment_size if not isinstance(container, PeriodicBox) else \
+        (container.length, container.length)
+    for c in range(K):
+        ix, iy = c % k, c // k
+        ax = axes[m - 1 - iy, ix]
+        _disks(ax, positions[comp == c, :2], radius, colours[c])
+        ax.set_xlim(ix * cx * MM, (ix + 1) * cx * MM)
+        ax.set_ylim(iy * cy * MM, (iy + 1) * cy * MM)
+        ax.set_aspect("equal")
+        ax.set_title(f"compartment {c + 1}: {int((comp == c).sum())}", fontsize="small")
+        ax.tick_params(labelsize="x-small")
+    for ax in axes[-1]:
+        ax.set_xlabel("x [mm]", fontsize="small")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("y [mm]", fontsize="small")
+    if title:
+        fig.suptitle(title)
+    return axes
+
+
+def _cell_edges(container):
+    """Line segments (start, end) [mm] of the cell's outline and partition walls."""
+    if isinstance(container, PeriodicBox):
+        lx = ly = container.length
+        z0, z1 = 0.0, container.length
+        partitions = []
+    else:
+        lx, ly = container.extent
+        z0, z1 = -container.piston_distance / 2, container.piston_distance / 2
+        h = container.partition_height / 2 if container.has_partitions else None
+        (k, m), (cx, cy) = container.compartments, container.compartment_size
+        partitions = []
+        if h is not None:
+            for j in range(1, k):
+                partitions.append(np.array([[j * cx, 0, -h], [j * cx, ly, -h], [j * cx, ly, h],
+                                            [j * cx, 0, h], [j * cx, 0, -h]]))
+            for j in range(1, m):
+                partitions.append(np.array([[0, j * cy, -h], [lx, j * cy, -h], [lx, j * cy, h],
+                                            [0, j * cy, h], [0, j * cy, -h]]))
+    box = []
+    for z in (z0, z1):
+        box.append(np.array([[0, 0, z], [lx, 0, z], [lx, ly, z], [0, ly, z], [0, 0, z]]))
+    for x, y in ((0, 0), (lx, 0), (lx, ly), (0, ly)):
+        box.append(np.array([[x, y, z0], [x, y, z1]]))
+    return [b * MM for b in box], [p * MM for p in partitions]
+
+
+def snapshot3d(positions, container, ax=None, title=None):
+    """3D picture of the grains [mm] coloured by compartment, with the cell's outline (pistons
+    at their mean positions) and partition walls; returns the 3D Axes."""
+    import matplotlib.pyplot as plt
+    positions = np.asarray(positions)
+    if ax is None:
+        ax = plt.figure(figsize=(5, 6)).add_subplot(projection="3d")
+    comp = container.compartment_of(positions)
+    colours = compartment_colours(container.n_compartments)
+    p = positions * MM
+    ax.scatter(p[:, 0], p[:, 1], p[:, 2], c=[colours[c] for c in comp], s=4, depthshade=True)
+    box, partitions = _cell_edges(container)
+    for seg in box:
+        ax.plot(*seg.T, color="0.3", lw=0.8)
+    for seg in partitions:
+        ax.plot(*seg.T, color="0.5", lw=0.8, ls="--")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_zlabel("z [mm]")
+    lo, hi = np.min([s.min(axis=0) for s in box], axis=0), np.max([s.max(axis=0) for s in box], axis=0)
+    ax.set_box_aspect(hi - lo)
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+def cell_picture(positions, container, radius, title=None):
+    """The cell at one instant: a 3D snapshot beside the top views per compartment, coloured
+    by compartment; returns the Figure."""
+    import matplotlib.pyplot as plt
+    fig = plt.figure(figsize=(11, 5.5))
+    left, right = fig.subfigures(1, 2, width_ratios=(1, 1.2))
+    snapshot3d(positions, container, ax=left.add_subplot(projection="3d"))
+    topview(positions, container, radius, fig=right)
+    if title:
+        fig.suptitle(title)
+    return fig

@@ -328,6 +328,23 @@ class _Continuation:
         )
         return (point if kind is not None else None), p_lo.tangent, kind == "branch", p_hi
 
+    def arrival_direction(self, node_x, before_x):
+        """Unit direction from a branch point into the edge that reached it.
+
+        Built as :meth:`switch` builds its candidates (the point of the edge at distance
+        ``switch_offset`` from the node, found by Newton on the hyperplane through the
+        chord), so the two can be compared: the tangent computed at the node itself is
+        meaningless there (the kernel of Dg is more than one-dimensional).
+        """
+        chord = before_x - node_x
+        chord = chord / np.linalg.norm(chord)
+        offset = self.options.switch_offset * self.width
+        found = self.correct(node_x + offset * chord, chord, node_x, offset)
+        if found is None:
+            return chord
+        r = found[0] - node_x
+        return r / np.linalg.norm(r)
+
     def find_branch_point(self, x):
         for known in self.branch_points:
             if np.abs(known.x - x).max() < self.node_tol:
@@ -393,7 +410,7 @@ class _Continuation:
                 end_image = self.find_branch_point(end.x[perm])
                 if end_image is None:
                     end_image = self._image_node(end, perm)
-                end_image.explored.append(-end_tangent[perm])
+                end_image.explored.append(end_tangent[perm])
             self.branches.append(Branch(fillings=image, eigenvalues=eigenvalues, arclength=np.asarray(arclength), origin=origin_index))
             for point in events:
                 self.points.append(_moved(point, perm, index))
@@ -448,13 +465,14 @@ class _Continuation:
                     break
                 point, tangent_in, is_node, after = self.locate(sub, new, sub_step, s_sub, slope_scale)
                 if is_node:
-                    end = self.node(point, tangent_in)
+                    arrival = self.arrival_direction(point.fillings, sub.x)
+                    end = self.node(point, -arrival)
                     if head is not None and np.abs(end.x - head.x).max() < self.node_tol:
                         end = None  # the starting point itself (a step straddling it)
                     else:
-                        points.append(_Point(x=end.x, tangent=tangent_in, eigenvalues=self.eigenvalues(end.x), det_sign=0.0))
+                        points.append(_Point(x=end.x, tangent=-arrival, eigenvalues=self.eigenvalues(end.x), det_sign=0.0))
                         arclength.append(point.arclength)
-                        return points, arclength, events, end, tangent_in
+                        return points, arclength, events, end, arrival
                 elif point is not None:
                     events.append(point)
                 if after is new:

@@ -21,8 +21,19 @@ Between consecutive points, three test functions are watched:
   every m. A complex pair crossing (Hopf) changes the count by 2 with no zero eigenvalue;
   it is labelled ``"hopf"``.
 
-Each event is located by bisection on the arclength (the last interval is stored). At a
-branch point the near-null space of Dg, orthogonal to the branch tangent, gives the
+With a one-dimensional kernel of C^T, Dg = Q^T C^T diag(F') loses rank only where two or
+more F'(n_i) vanish together, and the system is non-smooth only where some n_i sits on a
+breakpoint of F; so a fourth test function, the signature (sign F'(n_i), breakpoint
+interval of n_i), catches every branch point even where det and the count are blind.
+
+Each event is located by bisection on the arclength (the last interval is stored); the
+corrector accepts a residual at rounding level, so points next to a branch point converge
+(there the bordered Jacobian is nearly singular and Newton's steps are amplified noise).
+The diagram is a graph: branch points are nodes, a branch runs from one node to the next
+(or to the end of the range), and every branch is computed once: it is stored with its
+images under the symmetries of C, and each node keeps the directions of the branches
+attached to it, built the same way as the switching candidates, so none is followed twice.
+At a branch point the near-null space of Dg, orthogonal to the branch tangent, gives the
 directions to switch along; for multiplicity > 1 its basis, their pairwise combinations
 and the projections of the symmetry-adapted directions e_S - |S|/K (the fixed-point
 subspaces of states with the compartments of S alike) are all tried. A candidate lands on
@@ -32,7 +43,10 @@ point found again on another branch is recognised by its location.
 
 F may have kinks (breakpoints where F' jumps, e.g. the paper's N_m): the corrector still
 converges there, eigenvalues may then jump across 0 rather than cross it; such points are
-flagged ``smooth=False``.
+flagged ``smooth=False``. Two or more fillings on breakpoints at once make a (non-smooth)
+branch point; one filling on a breakpoint is a non-smooth fold if N turns back there, a
+``"kink"`` if eigenvalues jump across 0 with N going on, and nothing at all otherwise (a
+compartment passing from one monotone piece of F to the next).
 """
 
 from __future__ import annotations
@@ -193,8 +207,8 @@ class _Continuation:
         for iteration in range(1, (max_newton or self.options.max_newton) + 1):
             with np.errstate(over="ignore", invalid="ignore"):
                 flux = self.flux(x)
-            residual = np.append(self.QtCt @ flux, normal @ (x - base) - value)
-            floor = 64 * eps * np.append(self.abs_QtCt @ np.abs(flux), np.abs(normal) @ np.abs(x - base) + abs(value))
+                residual = np.append(self.QtCt @ flux, normal @ (x - base) - value)
+                floor = 64 * eps * np.append(self.abs_QtCt @ np.abs(flux), np.abs(normal) @ np.abs(x - base) + abs(value))
             if iteration > 1 and np.all(np.abs(residual) <= floor):
                 return x, iteration - 1
             try:

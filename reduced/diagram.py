@@ -69,8 +69,11 @@ class SpecialPoint:
     Attributes
     ----------
     kind : str
-        ``"fold"`` (N turns back), ``"branch"`` (real eigenvalues cross 0 while N keeps its
-        direction: branches cross), or ``"hopf"`` (a complex pair crosses the imaginary axis).
+        ``"fold"`` (N turns back; ``smooth=False`` if it does so at a kink of F),
+        ``"branch"`` (Dg loses rank or several fillings sit on kinks: branches meet; listed
+        once, on the first branch through it; branches start and end at them),
+        ``"kink"`` (one filling on a breakpoint of F, eigenvalues jump across 0, N goes on,
+        nothing branches) or ``"hopf"`` (a complex pair crosses the imaginary axis).
     fillings : numpy.ndarray, (K,)
         Location [grains].
     branch : int

@@ -144,3 +144,39 @@ def test_lattice_with_non_uniform_kernel_uses_the_weighted_route():
     F = one_hump(100.0)
     for state in reduced.stationary_states(F, C, 150.0):
         assert np.allclose(C.T @ F(state.fillings), 0, atol=1e-9)
+
+
+def _distance_to_polyline(x, fillings):
+    a, b = fillings[:-1], fillings[1:]
+    ab = b - a
+    length2 = np.einsum("ij,ij->i", ab, ab)
+    w = np.clip(np.einsum("ij,ij->i", x - a, ab) / np.where(length2 > 0, length2, 1.0), 0, 1)
+    return np.min(np.abs(a + w[:, None] * ab - x).max(axis=1))
+
+
+def test_paper_diagram_has_no_duplicate_branches_and_every_point_located(paper_diagram):
+    """Each branch once (permuted copies are distinct branches, overlapping ones are not);
+    every special point located to tolerance; every branch point listed once."""
+    diagram = paper_diagram
+    for i, branch in enumerate(diagram.branches):
+        middle = branch.fillings[len(branch.fillings) // 2]
+        for j, other in enumerate(diagram.branches):
+            if i != j:
+                assert _distance_to_polyline(middle, other.fillings) > 0.5, (i, j)
+    assert all(p.located for p in diagram.special_points)
+    located = [tuple(np.round(p.fillings, 3)) for p in diagram.special_points]
+    assert len(set(located)) == len(located)
+
+
+def test_no_fold_where_several_compartments_sit_on_kinks(paper_system, paper_diagram):
+    """At 4 N_m (all four at N_m) and 2 N_m + ... (two at N_m) branches meet: branch points, not folds."""
+    F, C = paper_system
+    for point in paper_diagram.special_points:
+        on_kinks = np.sum(np.min(np.abs(point.fillings[:, None] - np.array(F.breakpoints)[None, :]), axis=1) < 1e-3)
+        if on_kinks >= 2:
+            assert point.kind == "branch" and not point.smooth
+        if point.kind == "fold" and point.smooth:
+            # a smooth fold: Dg has full rank K - 1, the tangent is orthogonal to (1, ..., 1)
+            J = reduced.restricted_jacobian(F, C, point.fillings)
+            assert np.sum(np.abs(np.linalg.eigvals(J)) < 1e-6) == 1
+

@@ -150,6 +150,12 @@ def homogeneous_eigenvalues(shape=(2, 2), side=sp.Symbol("c_s", positive=True), 
     sorted with the zero mode first.
     """
     C = flux_matrix(shape, side, diagonal)
+    columns = [sp.simplify(sum(C.col(j))) for j in range(C.shape[1])]
+    if any(c != 0 for c in columns):
+        raise ValueError(
+            f"the homogeneous state n_i = N/K is not stationary for shape={shape!r}: C^T 1 = {columns} != 0 "
+            "(compartments with different numbers of neighbours); use stationarity_conditions and jacobian instead"
+        )
     slope = _dF(sp.Symbol("n", positive=True))
     eig = []
     for value, multiplicity in C.eigenvals().items():

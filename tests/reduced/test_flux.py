@@ -107,3 +107,12 @@ def test_fit_recovers_known_parameters_from_synthetic_binomial_data():
         # 4 standard errors: a false alarm in ~1e-4 of seeds per parameter
         assert abs(value - getattr(true, name)) < 4 * error + 1e-12, (name, value, error)
     assert fit.covariance.shape == (4, 4)
+
+
+def test_symbolic_homogeneous_eigenvalues_need_a_stationary_homogeneous_state():
+    from reduced import symbolic
+
+    assert len(symbolic.sum_functions(n_compartments=4)) == 15
+    assert symbolic.homogeneous_eigenvalues(shape=(2, 2), side=sp.Rational(46, 100), diagonal=sp.Rational(8, 100))[0] == 0
+    with pytest.raises(ValueError, match="not stationary"):
+        symbolic.homogeneous_eigenvalues(shape=(1, 3))

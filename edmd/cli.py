@@ -270,7 +270,7 @@ def cmd_plot(a) -> int:
         rf = _run_files(a.files[:1])[0]
         positions, label = plot.frame(rf, a.frame)
         if a.kind == "topview":
-            fig = plot.topview(positions, rf.container, rf.grains.radius, title=label)[0].figure
+            fig = plot.topview(positions, rf.container, rf.grains.radius, title=label)[0, 0].figure
         elif a.kind == "snapshot3d":
             fig = plot.snapshot3d(positions, rf.container, title=label).figure
         else:

@@ -134,3 +134,86 @@ def test_truncated_file_refused(reference, tmp_path):
 def test_existing_output_is_not_overwritten(reference):
     user_error("run", "--grains", "40", "--periods", "2", "--out", reference,
                match="resume it")
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("sweep")
+    p = cli("sweep", "--grains", "40,60", "--seeds", "1,2", "--periods", "3",
+            "--checkpoint-every", "2", "--snapshot-every", "1", "--out-dir", folder,
+            "--workers", "2", "--quiet")
+    return folder, p
+
+
+def test_sweep(swept):
+    folder, p = swept
+    assert len(list(folder.glob("*.h5"))) == 4
+    assert p.stdout.splitlines()[0].split()[:3] == ["n_grains", "seed", "status"]
+    again = cli("sweep", "--grains", "40,60", "--seeds", "1,2", "--periods", "3",
+                "--checkpoint-every", "2", "--snapshot-every", "1", "--out-dir", folder,
+                "--workers", "2", "--quiet")
+    assert again.stdout.count("skipped") == 4
+    user_error("sweep", "--grains", "40", "--periods", "2", "--restitution", "0",
+               "--out-dir", folder, match="restitution=0.0 is out of range")
+
+
+def test_flux_and_diagram(swept, tmp_path):
+    folder, _ = swept
+    files = sorted(folder.glob("*.h5"))
+    p = cli("flux", *files)
+    assert p.stdout.startswith("# n  observations")
+    rows = [line.split() for line in p.stdout.splitlines()[1:]]
+    assert sum(int(r[1]) for r in rows) == 4 * 3 * 4  # runs x periods x compartments
+    fit = tmp_path / "fit.json"
+    fit.write_text('{"kind": "paper", "c1": 0.3, "c2": 0.05, "p": 0.2, "capacity": 100,'
+                   ' "sigma_over_area": 0.0035}')
+    p = cli("diagram", "--fit", fit, "--n-range", "1,400", "--out", tmp_path / "d.npz",
+            "--plot", tmp_path / "d.png")
+    assert "branch at N =" in p.stdout and (tmp_path / "d.png").stat().st_size > 0
+    p = cli("diagram", "--flux", "0.3*n*exp(-n/100)", "--n-range", "1,400")
+    assert "BifurcationDiagram" in p.stdout
+    cli("plot", "diagram", tmp_path / "d.npz", "--out", tmp_path / "d2.pdf")
+    user_error("diagram", "--flux", "__import__('os').system('echo hi')", match="'__'")
+    user_error("diagram", "--flux", "open(n)", match="name 'open' is unknown")
+    user_error("diagram", "--flux", "n*exp(", match="not a valid expression")
+    user_error("diagram", "--fit", tmp_path / "nofit.json", match="nofit.json")
+    (tmp_path / "bad.json").write_text('{"kind": "paper", "c1": "import os"}')
+    user_error("diagram", "--fit", tmp_path / "bad.json", match="must hold the numbers")
+    user_error("flux", tmp_path / "missing.h5", match="no such run file")
+
+
+def test_plot_and_xyz(swept, tmp_path):
+    folder, _ = swept
+    run = sorted(folder.glob("*.h5"))[0]
+    for kind in ("fillings", "topview", "snapshot3d", "cell"):
+        out = tmp_path / f"{kind}.png"
+        cli("plot", kind, run, "--out", out)
+        assert out.read_bytes()[:4] == b"\x89PNG"
+    cli("plot", "topview", run, "--frame", "0", "--out", tmp_path / "t.pdf")
+    user_error("plot", "topview", run, "--frame", "9", "--out", tmp_path / "t.png",
+               match="frame=9 is out of range")
+    user_error("plot", "fillings", run, "--out", tmp_path / "nofolder" / "f.png", match="f.png")
+    user_error("plot", "mosaic", run, "--out", tmp_path / "f.png", match="invalid choice")
+    p = cli("xyz", run, "--out", tmp_path / "r.xyz")
+    assert "4 frame(s)" in p.stdout
+    lines = (tmp_path / "r.xyz").read_text().splitlines()
+    assert lines[0] == "40" and 'pbc="F F F"' in lines[1]
+    user_error("xyz", tmp_path / "missing.h5", "--out", tmp_path / "r.xyz", match="missing.h5")
+
+
+@pytest.mark.parametrize("text, match", [
+    ("__import__('os')", "'__'"), ("n.__class__", "'__'"), ("eval(n)", "name 'eval'"),
+    ("lambda: n", "characters"), ("x * n", "name 'x'"), ("n; n", "characters"),
+    ("1/0", "not finite"), ("exp", "single symbol n"), ("n" * 600, "at most"),
+])
+def test_flux_parser_refuses(text, match):
+    from edmd.safe_expr import parse_flux
+    with pytest.raises(ValueError, match=match):
+        parse_flux(text)
+
+
+def test_flux_parser_accepts():
+    import sympy as sp
+    from edmd.safe_expr import parse_flux
+    expr, n = parse_flux("0.3*n*exp(-n/9e2) + n^2/(1+n)")
+    assert sp.simplify(expr - (sp.Float(0.3) * n * sp.exp(-n / 900) + n**2 / (1 + n))) == 0

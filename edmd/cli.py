@@ -151,9 +151,34 @@ def cmd_info(a) -> int:
     return 0
 
 
+#: Options a sweep may vary: option name -> (SI parameter, factor from paper units).
+VARIABLE = {"width": ("width", MM), "depth": ("depth", MM),
+            "piston-distance": ("piston_distance", MM), "amplitude": ("amplitude", MM),
+            "frequency": ("frequency", 1.0), "partition-height": ("partition_height", MM),
+            "radius": ("radius", MM), "restitution": ("restitution", 1.0),
+            "wall-restitution": ("wall_restitution", 1.0), "friction": ("friction", 1.0)}
+
+
+def _vary(items) -> dict:
+    """``["restitution=0.8,0.9", ...]`` -> SI values by parameter name."""
+    out = {}
+    for item in items:
+        name, _, values = item.partition("=")
+        if name not in VARIABLE or not values:
+            raise UserError(f"--vary={item!r} must be NAME=v1,v2,... with NAME one of "
+                            f"{', '.join(VARIABLE)}")
+        key, factor = VARIABLE[name]
+        try:
+            out[key] = [float(v) * factor for v in values.split(",")]
+        except ValueError:
+            raise UserError(f"--vary={item!r}: the values must be numbers") from None
+    return out
+
+
 def cmd_sweep(a) -> int:
     from .sweep import sweep
     params = _parameters(a)
+    vary = {"n_grains": a.grains, **_vary(a.vary)}
     executor = client = None
     if a.dask is not None:
         from dask.distributed import Client, LocalCluster
@@ -167,7 +192,7 @@ def cmd_sweep(a) -> int:
         from concurrent.futures import ProcessPoolExecutor
         executor = ProcessPoolExecutor(a.workers)
     try:
-        result = sweep(params, vary={"n_grains": a.grains}, seeds=a.seeds, n_periods=a.periods,
+        result = sweep(params, vary=vary, seeds=a.seeds, n_periods=a.periods,
                        out_dir=a.out_dir, executor=executor, retries=a.retries,
                        checkpoint_every=a.checkpoint_every, snapshot_every=a.snapshot_every,
                        progress=not a.quiet)
@@ -322,6 +347,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--dask", default=None,
                    help="'local' for a local Dask cluster, or a scheduler address")
     r.add_argument("--retries", type=int, default=1, help="retries of a failed run (1)")
+    r.add_argument("--vary", action="append", default=[], metavar="NAME=v1,v2",
+                   help="also sweep a cell or grain option (paper units), e.g. restitution=0.8,0.9")
     r.add_argument("--quiet", action="store_true")
     r.set_defaults(func=cmd_sweep)
 

@@ -155,6 +155,16 @@ def test_sweep(swept):
     assert again.stdout.count("skipped") == 4
     user_error("sweep", "--grains", "40", "--periods", "2", "--restitution", "0",
                "--out-dir", folder, match="restitution=0.0 is out of range")
+    user_error("sweep", "--grains", "40", "--periods", "2", "--vary", "colour=1,2",
+               "--out-dir", folder, match="NAME=v1,v2")
+
+
+def test_sweep_varies_another_parameter(tmp_path):
+    p = cli("sweep", "--grains", "30", "--vary", "amplitude=4,5", "--periods", "2",
+            "--out-dir", tmp_path, "--workers", "1", "--quiet")
+    assert p.stdout.splitlines()[0].split()[:2] == ["n_grains", "amplitude"]
+    amplitudes = sorted(read_run_file(f).container.amplitude for f in tmp_path.glob("*.h5"))
+    assert amplitudes == pytest.approx([4e-3, 5e-3])
 
 
 def test_flux_and_diagram(swept, tmp_path):

@@ -205,3 +205,25 @@ def test_not_plain_parameter_is_refused(tmp_path):
     with pytest.raises(ValueError, match="plain value"):
         sim.run(1, out=tmp_path / "x.h5")
     assert not (tmp_path / "x.h5").exists() and not (tmp_path / "x.h5.tmp").exists()
+
+
+def test_full_disk_keeps_the_last_good_file(straight, tmp_path, monkeypatch):
+    import errno
+
+    from edmd import io
+    path, run = straight
+    real_fill, calls = io._fill, []
+
+    def failing_fill(*args):
+        calls.append(1)
+        if len(calls) == 3:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_fill(*args)
+    monkeypatch.setattr(io, "_fill", failing_fill)
+    out = tmp_path / "full.h5"
+    with pytest.raises(OSError, match="No space left"):
+        _sim().run(PERIODS, out=out, checkpoint_every=2, snapshot_every=3)
+    monkeypatch.setattr(io, "_fill", real_fill)
+    assert not out.with_name(out.name + ".tmp").exists()
+    assert read_run_file(out).periods_done == 2
+    assert np.array_equal(edmd.Simulation.resume(out).fillings, run.fillings)

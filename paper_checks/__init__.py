@@ -1,0 +1,9 @@
+"""Checks that regenerate the paper's results from our own engine and reduced models.
+
+Run ``python -m paper_checks NAME [--quick] [--out DIR] [--jobs J]``; NAME is one of
+:data:`CHECKS` or ``all``. See ``paper_checks/README.md``.
+"""
+CHECKS = ("criterion", "fig1_ks", "fig4_fillings", "fig5_md_diagram", "fig6_flux", "eq10_flux_matrix",
+          "fig7_iterative", "fig8_theory", "fig9_convergence")
+
+__all__ = ["CHECKS"]

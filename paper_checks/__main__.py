@@ -1,0 +1,64 @@
+"""Command line: ``python -m paper_checks NAME [--quick] [--out DIR] [--jobs J]``.
+
+Exit code 0 when every asserted number is within its tolerance (PASS or INFO rows only), 1
+otherwise (a FAIL, or a DIFFERS: a documented difference between our model and the paper's).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+import time
+from pathlib import Path
+
+# plots without a display; set before pyplot is imported anywhere
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+from . import CHECKS  # noqa: E402
+from ._common import Check, Context, summary_markdown  # noqa: E402
+
+
+def run_checks(names, ctx: Context, *, echo=print):
+    """Run the named checks in order; returns (rows, wall seconds per check)."""
+    rows, times = [], {}
+    for name in names:
+        module = importlib.import_module(f"paper_checks.{name}")
+        t0 = time.perf_counter()
+        try:
+            out = module.run(ctx)
+        except Exception as exc:  # a crashed check is a failed check, the others still run
+            out = [Check(name, "check ran", f"{type(exc).__name__}: {exc}", "runs", "-", "FAIL")]
+        times[name] = time.perf_counter() - t0
+        for c in out:
+            c.seconds = times[name]
+            echo(c.line())
+        echo(f"-- {name}: {times[name]:.0f} s")
+        rows.extend(out)
+    return rows, times
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m paper_checks", description=__doc__.splitlines()[0])
+    parser.add_argument("name", choices=(*CHECKS, "all"))
+    parser.add_argument("--quick", action="store_true", help="CI-sized runs (minutes)")
+    parser.add_argument("--out", default="paper_checks_out", help="output folder (default: paper_checks_out)")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                        help="worker processes of the MD sweeps (default: 2)")
+    args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error(f"--jobs {args.jobs}: must be >= 1")
+    ctx = Context(out=Path(args.out), quick=args.quick, jobs=args.jobs)
+    names = CHECKS if args.name == "all" else (args.name,)
+    rows, times = run_checks(names, ctx)
+    text = summary_markdown(rows, times, ctx)
+    summary = ctx.out / ("summary.md" if args.name == "all" else f"summary_{args.name}.md")
+    summary.write_text(text)
+    bad = [c for c in rows if not c.passed]
+    print(f"summary: {summary}  ({len(rows) - len(bad)} ok, {len(bad)} not: "
+          f"{', '.join(sorted({c.status for c in bad})) or 'none'}; {sum(times.values()):.0f} s)")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,314 @@
+"""Shared pieces of the paper checks: check results, the run cache, figures, the summary table.
+
+A check returns a list of :class:`Check` rows. ``status`` is one of
+
+- ``PASS``: ours agrees with the paper within the stated tolerance;
+- ``FAIL``: it does not, and nothing known explains it (a bug until shown otherwise);
+- ``DIFFERS``: it does not, and the README explains why (our hard-sphere model, eps, mu are
+  not the paper's soft-sphere code); counted as not passing (exit code 1), never hidden;
+- ``INFO``: a measured number printed beside the paper's without an assertion.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+#: The paper's cell (SI), as edmd.Simulation.from_parameters names it.
+PAPER_CELL = {"width": 30e-3, "piston_distance": 50e-3, "amplitude": 5e-3, "frequency": 10.0,
+              "partition_height": 30e-3, "compartments": (2, 2), "restitution": 0.9}
+#: One compartment of the criterion (SPEC section 4): Lambda = 15 mm, L = 25 mm, A = 5 mm, 10 Hz.
+ONE_COMPARTMENT = {"width": 15e-3, "piston_distance": 25e-3, "amplitude": 5e-3, "frequency": 10.0,
+                   "partition_height": 0.0, "compartments": (1, 1), "restitution": 0.9}
+#: Side and diagonal neighbours of the 2 x 2 cell (0-based index ix + 2 iy).
+SIDE_PAIRS = ((0, 1), (0, 2), (1, 3), (2, 3))
+DIAGONAL_PAIRS = ((0, 3), (1, 2))
+
+
+@dataclass
+class Check:
+    """One asserted (or reported) number of a paper check."""
+
+    name: str
+    quantity: str
+    ours: object
+    paper: object
+    tolerance: str
+    status: str
+    note: str = ""
+    seconds: float = float("nan")
+
+    @property
+    def passed(self) -> bool:
+        """True for PASS and INFO rows."""
+        return self.status in ("PASS", "INFO")
+
+    def line(self) -> str:
+        """'name: quantity: ours vs paper (tolerance): STATUS'."""
+        return (f"{self.name}: {self.quantity}: {fmt(self.ours)} vs {fmt(self.paper)} "
+                f"({self.tolerance}): {self.status}" + (f"  [{self.note}]" if self.note else ""))
+
+
+def fmt(x) -> str:
+    """A compact text of a number, tuple or string."""
+    if isinstance(x, (float, np.floating)):
+        return "nan" if not math.isfinite(x) else f"{x:.4g}"
+    if isinstance(x, (tuple, list, np.ndarray)):
+        return "(" + ", ".join(fmt(v) for v in x) + ")"
+    return str(x)
+
+
+def verdict(ok: bool, *, known_difference: bool = False) -> str:
+    """PASS if ``ok``; otherwise DIFFERS when the difference is a documented model difference."""
+    return "PASS" if ok else ("DIFFERS" if known_difference else "FAIL")
+
+
+def within(ours, paper, tol) -> bool:
+    """|ours - paper| <= tol (False for NaN)."""
+    return bool(np.isfinite(ours) and abs(ours - paper) <= tol)
+
+
+@dataclass
+class Context:
+    """Where and how the checks run; caches runs and measured F and C between checks.
+
+    Parameters
+    ----------
+    out : Path
+        Output folder (figures, summary, ``runs/`` cache of run files).
+    quick : bool
+        CI-sized runs.
+    jobs : int
+        Worker processes of the MD sweeps.
+    """
+
+    out: Path
+    quick: bool = False
+    jobs: int = 2
+    cache: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.out = Path(self.out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        (self.out / "runs").mkdir(exist_ok=True)
+
+    @property
+    def mode(self) -> str:
+        return "quick" if self.quick else "full"
+
+    def run_dir(self, group: str) -> Path:
+        """Run files of one group, separate for quick and full mode."""
+        d = self.out / "runs" / f"{group}-{self.mode}"
+        d.mkdir(parents=True, exist_ok=True)
+        return d
+
+    def save(self, fig, name: str) -> Path:
+        """Save ``fig`` as ``out/name.png`` and close it."""
+        import matplotlib.pyplot as plt
+        path = self.out / f"{name}.png"
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        return path
+
+
+def run_tasks(ctx: Context, group: str, specs, *, n_periods: int, snapshot_every: int = 0,
+              checkpoint_every: int = 50):
+    """Run (or find finished) MD runs through edmd's sweep worker, in parallel.
+
+    Parameters
+    ----------
+    ctx : Context
+    group : str
+        Name of the run folder.
+    specs : list of (label, parameters dict, seed)
+        One run each; ``label`` names the file.
+    n_periods, snapshot_every, checkpoint_every : int
+
+    Returns
+    -------
+    list of (label, parameters, seed, Path)
+        Complete run files; a rerun skips finished runs and resumes interrupted ones.
+    """
+    from edmd.sweep import SweepTask, run_task
+    d = ctx.run_dir(group)
+    tasks = [SweepTask(parameters=tuple(p.items()), seed=int(s), n_periods=int(n_periods),
+                       path=str(d / f"{label}_seed={s}.h5"), checkpoint_every=checkpoint_every,
+                       snapshot_every=snapshot_every) for label, p, s in specs]
+    # the biggest runs first, so that the pool stays busy
+    order = sorted(range(len(tasks)), key=lambda i: -dict(tasks[i].parameters)["n_grains"])
+    jobs = max(1, min(ctx.jobs, len(tasks)))
+    if jobs == 1:
+        for i in order:
+            run_task(tasks[i])
+    else:
+        with cf.ProcessPoolExecutor(max_workers=jobs) as ex:
+            futures = [ex.submit(run_task, tasks[i]) for i in order]
+            for f in futures:
+                f.result()
+    return [(label, p, s, Path(t.path)) for (label, p, s), t in zip(specs, tasks)]
+
+
+# -- the shared sweep of the paper's cell (fig4, fig5, fig6, eq10, fig7, fig8) -------------------
+
+def paper_sweep_specs(quick: bool):
+    """The MD runs of the paper's cell shared by fig4-fig8, and their length in periods.
+
+    quick: N = 600 (uniform), N = 2000 started with a trap (1400, 200, 200, 200), N = 4200
+    (uniform), one seed, 100 periods. full: N from 400 to 10000 (13 values), seeds 1 and 2,
+    600 periods (the paper: 1200; halved to fit the 3 h budget, see the README), plus the
+    N = 4200 run of Fig. 4 for 1200 periods.
+    """
+    if quick:
+        specs = [(f"N={n}", {**PAPER_CELL, "n_grains": n}, 1) for n in (600, 4200)]
+        specs.append(("N=2000_trap", {**PAPER_CELL, "n_grains": 2000,
+                                      "fillings": (1400, 200, 200, 200)}, 1))
+        return specs, 100
+    grid = (400, 800, 1200, 1600, 2000, 2800, 3600, 4200, 5000, 6000, 7000, 8500, 10000)
+    return [(f"N={n}", {**PAPER_CELL, "n_grains": n}, s) for n in grid for s in (1, 2)], 600
+
+
+def paper_sweep(ctx: Context):
+    """The shared runs as a list of dicts: n_grains, seed, label, fillings (T+1, K),
+    transitions (T, K, K), path; computed once per process and cached in ``ctx``."""
+    if "paper_sweep" not in ctx.cache:
+        import edmd
+        specs, n_periods = paper_sweep_specs(ctx.quick)
+        done = run_tasks(ctx, "paper_cell", specs, n_periods=n_periods)
+        runs = []
+        for label, p, s, path in done:
+            r = edmd.load(path)
+            runs.append({"n_grains": p["n_grains"], "seed": s, "label": label,
+                         "uniform_start": "fillings" not in p, "fillings": r.fillings,
+                         "transitions": r.transitions, "path": path,
+                         "wall_time_s": r.stats.get("wall_time_s", float("nan"))})
+        ctx.cache["paper_sweep"] = runs
+    return ctx.cache["paper_sweep"]
+
+
+def fig4_run(ctx: Context):
+    """The N = 4200 run of Fig. 4 (quick: the 100-period run of the shared sweep)."""
+    if ctx.quick:
+        return next(r for r in paper_sweep(ctx) if r["label"] == "N=4200")
+    if "fig4_run" not in ctx.cache:
+        import edmd
+        (_, p, s, path), = run_tasks(ctx, "fig4", [("N=4200", {**PAPER_CELL, "n_grains": 4200}, 1)],
+                                     n_periods=1200)
+        r = edmd.load(path)
+        ctx.cache["fig4_run"] = {"n_grains": 4200, "seed": s, "label": "N=4200",
+                                 "fillings": r.fillings, "transitions": r.transitions,
+                                 "path": path, "uniform_start": True}
+    return ctx.cache["fig4_run"]
+
+
+def regime(shares) -> str:
+    """Name of a state from its compartment shares n_i/N (sorted or not).
+
+    ``homogeneous`` (largest share < 0.4), ``one trap`` (largest >= 0.4, second < 0.25),
+    ``two traps`` (two largest >= 0.25 each, third < 0.2), ``three traps`` otherwise.
+    Thresholds sit halfway between the ideal values (0.25 homogeneous; ~0.9 / 0.03 one trap;
+    ~0.45 / 0.05 two traps) and leave room for the noise of a few-hundred-period run.
+    """
+    s = np.sort(np.asarray(shares, dtype=float))[::-1]
+    if s[0] < 0.4 and s[-1] > 0.1:
+        return "homogeneous"
+    if s[1] < 0.25:
+        return "one trap"
+    if s[2] < 0.2:
+        return "two traps"
+    return "three traps"
+
+
+def final_shares(run, last: int = 50) -> np.ndarray:
+    """Compartment shares averaged over the last ``last`` periods of a run."""
+    f = np.asarray(run["fillings"], dtype=float)
+    tail = f[-min(last, len(f)):]
+    return tail.mean(axis=0) / f[0].sum()
+
+
+def measured_flux(ctx: Context):
+    """F fitted (Eqs. 8-9) to <X_n> of the shared sweep, and the FluxStatistics."""
+    if "flux" not in ctx.cache:
+        import reduced
+        runs = paper_sweep(ctx)
+        stats = reduced.flux_statistics([r["fillings"] for r in runs],
+                                        [r["transitions"] for r in runs])
+        n, m, se, cnt = stats.n_values, stats.mean_outflow, stats.standard_error, stats.n_observations
+        n_b, m_b, s_b = bin_flux(n, m, cnt, width=25 if ctx.quick else 50)
+        keep = n_b > 0
+        F = reduced.fit_paper_flux(n_b[keep], m_b[keep], s_b[keep])
+        ctx.cache["flux"] = (F, stats, (n_b, m_b, s_b))
+    return ctx.cache["flux"]
+
+
+def bin_flux(n, mean, count, *, width: int):
+    """Pool <X_n> over bins of ``width`` fillings (weighted by observations).
+
+    Returns bin centres, means and standard errors (the scatter of <X_n> inside the bin over
+    sqrt(observations), at least 1/sqrt(observations)).
+    """
+    n, mean, count = (np.asarray(a, dtype=float) for a in (n, mean, count))
+    edges = np.arange(0, n.max() + width + 1, width)
+    idx = np.digitize(n, edges) - 1
+    centres, means, errs = [], [], []
+    for b in np.unique(idx):
+        sel = idx == b
+        w = count[sel]
+        if w.sum() < 3:
+            continue
+        mu = np.average(mean[sel], weights=w)
+        var = np.average((mean[sel] - mu) ** 2, weights=w) + mu  # binomial-ish floor
+        centres.append(np.average(n[sel], weights=w))
+        means.append(mu)
+        errs.append(math.sqrt(var / w.sum()))
+    return np.array(centres), np.array(means), np.array(errs)
+
+
+def measured_matrix(ctx: Context):
+    """C estimated from the pooled transition counts of the shared sweep."""
+    if "matrix" not in ctx.cache:
+        import reduced
+        ctx.cache["matrix"] = reduced.estimate_flux_matrix([r["transitions"] for r in paper_sweep(ctx)])
+    return ctx.cache["matrix"]
+
+
+def model_inputs(ctx: Context):
+    """(F, C, source text) of the reduced models: measured in full mode; the example flux
+    and the paper's Eq. (10) in quick mode (no MD sweep needed)."""
+    import reduced
+    if ctx.quick:
+        return (reduced.example_paper_flux(), reduced.paper_flux_matrix(),
+                "example_paper_flux + paper Eq. (10) (quick mode)")
+    F, _, _ = measured_flux(ctx)
+    return F, np.asarray(measured_matrix(ctx)), "F and C measured from the MD sweep"
+
+
+def summary_markdown(rows, times: dict, ctx: Context) -> str:
+    """The summary table as Markdown."""
+    lines = [f"# paper_checks summary ({ctx.mode} mode)", "",
+             "| check | quantity | ours | paper | tolerance | status | note |",
+             "|---|---|---|---|---|---|---|"]
+    for c in rows:
+        lines.append(f"| {c.name} | {c.quantity} | {fmt(c.ours)} | {fmt(c.paper)} | {c.tolerance} "
+                     f"| {c.status} | {c.note} |")
+    lines += ["", "| check | seconds (wall) |", "|---|---|"]
+    lines += [f"| {k} | {v:.0f} |" for k, v in times.items()]
+    lines += [f"| total | {sum(times.values()):.0f} |", "",
+              f"cpus: {os.cpu_count()}, jobs: {ctx.jobs}, load average at the end: "
+              f"{', '.join(f'{x:.1f}' for x in os.getloadavg())}", ""]
+    return "\n".join(lines)
+
+
+class Timer:
+    """Wall-clock seconds of a block."""
+
+    def __enter__(self):
+        self.t0 = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc):
+        self.seconds = time.perf_counter() - self.t0

@@ -1,0 +1,117 @@
+"""fig1_ks: KS statistic against time, driven for 10 s, then the drive stopped (paper Fig. 1).
+
+The paper's Fig. 1 comes from "earlier simulations of granular gases [11]" whose cell and N it
+does not give. We use the plain (unpartitioned) cell of one compartment, 15 x 15 mm, L = 25 mm,
+A = 5 mm, f = 10 Hz, eps = 0.9, with N = 1500, well above its clustering onset (criterion:
+about 950), so that a dynamical cluster exists while driven. Positions are sampled four times a
+period (phases 0, pi/2, pi, 3pi/2); D is the raw KS statistic of the heights between the
+pistons (at rest at their mean positions once stopped) against the uniform law; threshold 0.3.
+
+Phases: dynamical cluster (the largest D of each period above threshold over the last 2 s of
+driving), evaporation (first time after the stop from which D stays below the threshold for
+0.5 s), cooling clustering (first time after the evaporation from which D stays above the
+threshold for 0.5 s).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ._common import ONE_COMPARTMENT, Check, Context, verdict
+
+THRESHOLD = 0.3
+N_GRAINS = 1500
+
+
+def simulate(ctx: Context, drive: float, after: float, samples_per_period: int = 4):
+    """Times [s] and D of one run: ``drive`` seconds driven, then ``after`` seconds stopped."""
+    import edmd
+    from edmd.analysis import KSClustering
+    p = {**ONE_COMPARTMENT, "n_grains": N_GRAINS}
+    sim = edmd.Simulation.from_parameters(p, seed=1)
+    period = sim.container.period
+    dt = period / samples_per_period
+    n_drive = int(round(drive / dt))
+    n_after = int(round(after / dt))
+    times, ds, zs = [], [], []
+    ks = KSClustering(THRESHOLD)
+    for k in range(1, n_drive + n_after + 1):
+        if k == n_drive + 1:
+            sim.engine.advance(n_drive * dt)
+            sim.stop_drive()
+        t = k * dt
+        sim.engine.advance(t)
+        ks.compute(sim.positions, sim.time, sim.container)
+        times.append(sim.time)
+        ds.append(ks.statistic)
+        zs.append(ks.mean_height)
+    return np.array(times), np.array(ds), np.array(zs), sim.engine.stats
+
+
+def phases(times, ds, drive: float, hold: float = 0.5):
+    """(mean D over the last 2 s of drive, evaporation time, cooling-clustering time) [s]."""
+    # largest D of each period (4 samples): a driven cluster can be a slab sloshing between the
+    # pistons with period 2T that looks uniform at phase 0 and dense at the other phases
+    per_period = ds[: len(ds) // 4 * 4].reshape(-1, 4).max(axis=1)
+    ends = times[3: len(ds) // 4 * 4: 4]
+    last = (ends > drive - 2.0) & (ends <= drive + 1e-9)
+    d_drive = float(per_period[last].mean())
+    dt = times[1] - times[0]
+    need = max(1, int(round(hold / dt)))
+
+    def first_held(mask):
+        for i in np.flatnonzero(mask):
+            if i + need <= len(mask) and mask[i:i + need].all():
+                return i
+        return None
+
+    i_evap = first_held((times > drive) & (ds < THRESHOLD))
+    t_evap = float(times[i_evap]) if i_evap is not None else float("nan")
+    t_cool = float("nan")
+    if i_evap is not None:
+        i_cool = first_held((times > t_evap) & (ds > THRESHOLD))
+        t_cool = float(times[i_cool]) if i_cool is not None else float("nan")
+    return d_drive, t_evap, t_cool
+
+
+def run(ctx: Context) -> list[Check]:
+    import matplotlib.pyplot as plt
+    drive, after = (4.0, 4.0) if ctx.quick else (10.0, 10.0)
+    times, ds, zs, stats = simulate(ctx, drive, after)
+    np.savez(ctx.out / "fig1_ks.npz", times=times, D=ds, mean_height=zs)
+    d_drive, t_evap, t_cool = phases(times, ds, drive)
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(times, ds, lw=0.8, color="tab:red", label=f"KS D, N={N_GRAINS}")
+    ax.axhline(THRESHOLD, color="k", lw=1, label="threshold 0.3")
+    ax.axvline(drive, color="grey", ls="--", label="drive stopped")
+    for t, name in ((t_evap, "evaporation"), (t_cool, "cooling clustering")):
+        if np.isfinite(t):
+            ax.axvline(t, color="tab:blue", ls=":", lw=1)
+            ax.text(t, 0.95, name, rotation=90, va="top", fontsize="small",
+                    transform=ax.get_xaxis_transform())
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("D")
+    ax.legend(fontsize="small", loc="center left")
+    ctx.save(fig, "fig1_ks")
+    rows = [
+        # a dynamical cluster exists while driven: D of the last 2 s above the threshold
+        Check("fig1_ks", "per-period max D, last 2 s of drive", d_drive, "> 0.3", "above threshold",
+              verdict(d_drive > THRESHOLD)),
+        # evaporation: the paper's curve drops "sharply" under the threshold after the stop;
+        # 1 s is ten periods, many crossings of the 25 mm gap at the piston speed 0.31 m/s
+        Check("fig1_ks", "evaporation: t(D < 0.3) - t_stop [s]", t_evap - drive, "sharp drop (< 1 s)",
+              "< 1 s", verdict(np.isfinite(t_evap) and t_evap - drive < 1.0)),
+    ]
+    if ctx.quick:
+        rows.append(Check("fig1_ks", "cooling clustering: t - t_stop [s]", t_cool - drive, 5.0,
+                          "info (quick: 4 s after the stop only)", "INFO"))
+    else:
+        # cooling clustering: paper at about 15 s, 5 s after the stop. The paper's Fig. 1 cell and
+        # N are not given and the Haff cooling time scales as 1/((1 - eps^2) collision rate), so
+        # only the order of magnitude is asserted: 2.5-10 s after the stop (a factor 2 either way)
+        ok = np.isfinite(t_cool) and 2.5 <= t_cool - drive <= 10.0
+        rows.append(Check("fig1_ks", "cooling clustering: t - t_stop [s]", t_cool - drive, 5.0,
+                          "within a factor 2 (2.5-10 s)", verdict(ok, known_difference=True),
+                          note="cell and N of the paper's Fig. 1 unknown; eps = 0.9 assumed"))
+    rows.append(Check("fig1_ks", "TC-touched collisions / collisions", stats.get("tc_collisions", 0)
+                      / max(stats.get("collisions", 1), 1), "-", "info", "INFO"))
+    return rows

@@ -1,0 +1,102 @@
+"""fig5_md_diagram: the MD bifurcation diagram n_i/N against N (paper Fig. 5).
+
+The shared sweep of the paper's cell (2 x 2, Lambda = 30 mm, L = 50 mm, A = 5 mm, f = 10 Hz,
+h = 30 mm, eps = 0.9), uniform random starts. Each run's state is its compartment shares
+averaged over the last 50 periods, named by :func:`paper_checks._common.regime`; the regime at
+an N is the majority over seeds. Transition points are midpoints between successive grid
+values where the majority regime changes: N_c (homogeneous -> a trap; paper 808), N_2 (one
+trap -> two traps; paper about 3000), N_4 (back to homogeneous; paper about 6000).
+"""
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from ._common import Check, Context, final_shares, paper_sweep, regime, verdict, within
+
+PAPER = {"N_c": 808, "N_2": 3000, "N_4": 6000}
+# tolerances, grains: the grid brackets each point to half a grid step (200 near N_c, 400 near
+# N_2, 500 near N_4), the metastable gas near N_c (100-300+ periods) and the noisy two-trap
+# region ("far more noisy", the paper) move the majority regime by up to one more half step;
+# the paper gives N_2 and N_4 only as "about"
+TOLERANCE = {"N_c": 400, "N_2": 800, "N_4": 1000}
+
+
+def regimes_by_n(runs):
+    """{N: majority regime} over the uniform-start runs, and {N: [regimes]}."""
+    per_n = {}
+    for r in runs:
+        if r["uniform_start"]:
+            per_n.setdefault(r["n_grains"], []).append(regime(final_shares(r)))
+    major = {n: Counter(v).most_common(1)[0][0] for n, v in sorted(per_n.items())}
+    return major, per_n
+
+
+def transitions(major: dict):
+    """N_c, N_2, N_4 from the majority regimes on the grid (NaN where not seen)."""
+    grid = sorted(major)
+    out = {"N_c": np.nan, "N_2": np.nan, "N_4": np.nan}
+    for a, b in zip(grid, grid[1:]):
+        ra, rb = major[a], major[b]
+        if np.isnan(out["N_c"]) and ra == "homogeneous" and rb != "homogeneous":
+            out["N_c"] = 0.5 * (a + b)
+        elif not np.isnan(out["N_c"]) and np.isnan(out["N_2"]) and ra == "one trap" and rb in ("two traps", "three traps"):
+            out["N_2"] = 0.5 * (a + b)
+        elif not np.isnan(out["N_2"]) and np.isnan(out["N_4"]) and ra != "homogeneous" and rb == "homogeneous":
+            out["N_4"] = 0.5 * (a + b)
+    return out
+
+
+def plot_md(ax, runs, **kw):
+    """MD final shares as black triangles."""
+    for r in runs:
+        if r["uniform_start"]:
+            s = final_shares(r)
+            ax.plot([r["n_grains"]] * len(s), s, "k^", ms=4, **kw)
+            kw.pop("label", None)
+
+
+def run(ctx: Context) -> list[Check]:
+    import matplotlib.pyplot as plt
+    runs = paper_sweep(ctx)
+    rows = []
+    # invariant: every recorded filling sums to N (grains are conserved by the engine)
+    ok = all(np.all(r["fillings"].sum(axis=1) == r["n_grains"]) for r in runs)
+    rows.append(Check("fig5_md_diagram", "fillings sum to N at every period (all runs)", ok, True,
+                      "exact", verdict(ok)))
+    major, per_n = regimes_by_n(runs)
+    for n, regs in per_n.items():
+        rows.append(Check("fig5_md_diagram", f"regime at N={n}", ", ".join(regs), "-", "info", "INFO",
+                          note="shares " + "; ".join(
+                              " ".join(f"{x:.2f}" for x in np.sort(final_shares(r))[::-1])
+                              for r in runs if r["n_grains"] == n and r["uniform_start"])))
+    if ctx.quick:
+        # quick assertions: far below the onset (150 grains per compartment) the gas stays
+        # homogeneous; a trap of 1400 grains (above the one-compartment onset, about 950) keeps
+        # more than 60 % of N = 2000 for 100 periods (the paper: "the trap becomes stable")
+        low = major.get(600)
+        rows.append(Check("fig5_md_diagram", "regime at N=600 (quick)", low, "homogeneous", "exact",
+                          verdict(low == "homogeneous")))
+        trap = next(r for r in runs if r["label"] == "N=2000_trap")
+        share = float(final_shares(trap).max())
+        rows.append(Check("fig5_md_diagram", "largest share, N=2000 started with a trap of 1400", share,
+                          "> 0.6", "> 0.6 (trap stable)", verdict(share > 0.6)))
+    else:
+        found = transitions(major)
+        for key in ("N_c", "N_2", "N_4"):
+            ok = within(found[key], PAPER[key], TOLERANCE[key])
+            rows.append(Check("fig5_md_diagram", key, found[key], PAPER[key], f"+-{TOLERANCE[key]}",
+                              verdict(ok, known_difference=bool(np.isfinite(found[key]))),
+                              note="600 periods (paper 1200), 2 seeds, hard spheres eps=0.9"))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    plot_md(ax, runs, label="MD (uniform start)")
+    for key, v in PAPER.items():
+        ax.axvline(v, color="grey", ls="--", lw=0.8)
+    ax.set_xlabel("N")
+    ax.set_ylabel("n_i / N")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize="small")
+    ax.set_title(f"MD final states ({ctx.mode} mode)")
+    ctx.save(fig, "fig5_md_diagram")
+    return rows

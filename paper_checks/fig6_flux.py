@@ -1,0 +1,83 @@
+"""fig6_flux: <X_n> and p_n from the MD runs, the binomial law, the fit of Eqs. (8)-(9), N_m.
+
+Pools the outflow X_n of every compartment and period of the shared sweep
+(``reduced.flux_statistics``), bins <X_n> in fillings (50 grains; 25 in quick mode) and fits
+the paper's flux function (``reduced.fit_paper_flux``, gamma_g = 0.86, gamma_c = 0.14,
+sigma/Lambda^2 of the 15 mm compartment). Paper: N_m = 2849, "a packing fraction of 19 %".
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._common import Check, Context, measured_flux, verdict, within
+
+PAPER_NM = 2849
+GRAIN_VOLUME = 4 / 3 * math.pi * 0.5e-3**3
+COMPARTMENT_VOLUME = 15e-3 * 15e-3 * (50e-3 + 2 * 5e-3)  # Lambda^2 (L + 2A), one compartment
+
+
+def run(ctx: Context) -> list[Check]:
+    import matplotlib.pyplot as plt
+    rows = []
+    try:
+        F, stats, (n_b, m_b, s_b) = measured_flux(ctx)
+    except Exception as exc:  # too little data for a fit
+        F, stats, (n_b, m_b, s_b) = None, None, (None, None, None)
+        err = f"{type(exc).__name__}: {exc}"
+    if stats is None:
+        rows.append(Check("fig6_flux", "fit of Eqs. 8-9", err, "converges", "-",
+                          "INFO" if ctx.quick else "FAIL"))
+        return rows
+    n, p, cnt = stats.n_values, stats.escape_probability, stats.n_observations
+    ok = bool(np.all((p[n > 0] >= 0) & (p[n > 0] <= 1)))
+    rows.append(Check("fig6_flux", "0 <= p_n <= 1 for all n", ok, True, "exact", verdict(ok)))
+    # traps: a dense compartment lets a smaller share of its grains out than a dilute one
+    dil, dense = (n > 0) & (n < 400), n > 900
+    if dil.any() and dense.any():
+        pd = float(np.average(p[dil], weights=cnt[dil]))
+        pc = float(np.average(p[dense], weights=cnt[dense]))
+        rows.append(Check("fig6_flux", "p_n (n < 400) / p_n (n > 900)", pd / pc, "> 1",
+                          "> 1 (dense compartments trap)", verdict(pd > pc)))
+    bt = stats.binomial_test(min_observations=50)
+    disp = stats.dispersion
+    good = np.isfinite(disp) & (cnt >= 50)
+    med = float(np.median(disp[good])) if good.any() else float("nan")
+    # "roughly binomial": the variance of X_n has the binomial order of magnitude; the index
+    # var / (n p (1-p)) within a factor 2 of 1 (correlated departures of a cluster widen it)
+    rows.append(Check("fig6_flux", "median dispersion var(X_n)/(n p_n (1-p_n))", med, 1.0,
+                      "0.5-2 (roughly binomial)", verdict(0.5 <= med <= 2.0) if np.isfinite(med) else "INFO",
+                      note=repr(bt).replace("|", "/")[:120]))
+    u = F.uncertainty or {}
+    phi = F.capacity * GRAIN_VOLUME / COMPARTMENT_VOLUME
+    note = (f"C1={F.c1:.3g} C2={F.c2:.3g} p={F.p:.3g} +-{u.get('p', float('nan')):.2g}; "
+            f"N_m +-{u.get('capacity', float('nan')):.0f} (fit)")
+    if ctx.quick:
+        rows.append(Check("fig6_flux", "N_m (fit)", F.capacity, PAPER_NM, "info (quick: fillings <= ~1500)",
+                          "INFO", note=note))
+    else:
+        # +-25 %: the minimum of F sits on a long, nearly flat plateau, so N_m is ill-conditioned
+        # (the fit's own standard error is of this order) and fillings near N_m are seen only
+        # in the few runs with N > 3000
+        ok = within(F.capacity, PAPER_NM, 0.25 * PAPER_NM)
+        rows.append(Check("fig6_flux", "N_m (fit)", F.capacity, PAPER_NM, "+-25 %",
+                          verdict(ok, known_difference=True), note=note))
+    rows.append(Check("fig6_flux", "packing fraction of N_m in Lambda^2 (L+2A) = 15x15x60 mm^3", phi, 0.19,
+                      "info", "INFO", note="the paper's 19 % matches 15x15x35 mm^3 (L = 25 mm); "
+                      "2849 grains in 15x15x60 mm^3 is 11 %"))
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    sel = cnt >= 5
+    a1.plot(n[sel], stats.mean_outflow[sel], "k.", ms=2, label="<X_n> (MD)")
+    x = np.linspace(1, max(n.max(), 2 * F.capacity), 800)
+    a1.plot(x, F(x), color="tab:blue", label="fit F(n), Eqs. 8-9")
+    a1.axvline(F.capacity, color="grey", ls="--", lw=0.8, label=f"N_m = {F.capacity:.0f}")
+    a1.set_ylabel("<X_n> [grains/period]")
+    a1.legend(fontsize="small")
+    a2.plot(n[sel], p[sel], "k.", ms=2, label="p_n (MD)")
+    a2.plot(x, F.escape_probability(x), color="tab:green", label="fit p*_n")
+    a2.set_xlabel("n")
+    a2.set_ylabel("p_n")
+    a2.legend(fontsize="small")
+    ctx.save(fig, "fig6_flux")
+    return rows

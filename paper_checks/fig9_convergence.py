@@ -1,0 +1,78 @@
+"""fig9_convergence: after 12000 iterations from all initial conditions, the iterative model
+lands on the theory's stable states (paper Fig. 9, N up to 16000).
+
+The iterative model, Eqs. (11)-(12) with the paper's Gaussian noise, is run for 12000 steps at
+each N of a grid from ten initial conditions (homogeneous; one trap; two diagonal traps; two
+side traps; three traps; five random Dirichlet(1) splits), two realisations each. A realisation
+has landed when its mean over the last 1000 steps is within 5 % of N (max over compartments)
+of a stationary state that is stable for the map n -> n + C^T F(n) (from the continuation of
+fig8, all |1 + lambda| < 1 for the restricted Jacobian). F and C: measured (full) or the example flux and Eq. (10) (quick).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ._common import DIAGONAL_PAIRS, Check, Context, regime, verdict
+
+N_STEPS = 12000
+LANDED = 0.05   # of N: the noise spreads n_i by ~sqrt(F/|lambda|), tens of grains, < 1 % of N
+                # for N > 2000; 5 % leaves room for slow drift along weakly stable directions
+REQUIRED = 0.95  # share of realisations: a few may be caught crossing between basins, or
+                 # near a fold where the stable state is marginally stable
+
+
+def initial_conditions(n_total: int, rng) -> np.ndarray:
+    """(10, 4) starting fillings summing to ``n_total``."""
+    shapes = [(1, 1, 1, 1), (0.91, 0.03, 0.03, 0.03), (0.47, 0.03, 0.03, 0.47), (0.47, 0.47, 0.03, 0.03),
+              (0.32, 0.32, 0.32, 0.04)]
+    shapes = [np.array(s) / sum(s) for s in shapes] + list(rng.dirichlet(np.ones(4), 5))
+    return np.array([n_total * s for s in shapes])
+
+
+def run(ctx: Context) -> list[Check]:
+    import matplotlib.pyplot as plt
+    import reduced
+    from .fig8_theory import get_diagram
+    diagram, F, C, source = get_diagram(ctx)
+    rng = np.random.default_rng(9)
+    grid = np.linspace(500, 16000, 8 if ctx.quick else 32).round()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    landed = total = 0
+    missed = []
+    pairs = {"diagonal": 0, "side": 0}
+    for k, n in enumerate(grid):
+        states = [f for f, st in diagram.states_at(float(n))
+                  if st and np.all(np.abs(1 + np.linalg.eigvals(reduced.restricted_jacobian(F, C, f))) < 1)]
+        for s in states:
+            ax.plot([n] * 4, s / n, "s", color="0.3", ms=5, mfc="none", label="TH (stable)" if k == 0 else None)
+        n0 = np.repeat(initial_conditions(n, rng), 2, axis=0)
+        res = reduced.iterate(F, C, n0, n_steps=N_STEPS, n_realisations=len(n0), noise="gaussian",
+                              seed=rng, record_every=100)
+        final = res.fillings[:, -10:].mean(axis=1)
+        for f in final:
+            if regime(f / n) == "two traps":
+                pair = tuple(sorted(np.argsort(f)[-2:].tolist()))
+                pairs["diagonal" if pair in DIAGONAL_PAIRS else "side"] += 1
+            d = min((np.max(np.abs(f - s)) for s in states), default=np.inf)
+            ok = d < LANDED * n
+            landed += ok
+            total += 1
+            if not ok:
+                missed.append((int(n), np.round(f).astype(int).tolist()))
+        ax.plot(np.repeat(n, final.size), (final / n).ravel(), ".", color="0.7", ms=3,
+                label="IT (12000 steps)" if k == 0 else None)
+    share = landed / total
+    rows = [Check("fig9_convergence", "share of realisations on a stable stationary state", share, 1.0,
+                  f">= {REQUIRED} (within {LANDED:.0%} of N)", verdict(share >= REQUIRED),
+                  note=f"{total} realisations, {len(grid)} N in [500, 16000]; {source}"
+                  + (f"; first misses {missed[:3]}" if missed else ""))]
+    rows.append(Check("fig9_convergence", "two-trap finals in diagonal / side pairs",
+                      (pairs["diagonal"], pairs["side"]), "diagonal preferred", "info", "INFO",
+                      note="initial conditions include both pair kinds"))
+    ax.set_xlabel("N")
+    ax.set_ylabel("n_i / N")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize="small")
+    ax.set_title(f"iterative model after {N_STEPS} steps vs theory", fontsize="small")
+    ctx.save(fig, "fig9_convergence")
+    return rows

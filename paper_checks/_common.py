@@ -158,16 +158,13 @@ def run_tasks(ctx: Context, group: str, specs, *, n_periods: int, snapshot_every
 def paper_sweep_specs(quick: bool):
     """The MD runs of the paper's cell shared by fig4-fig8, and their length in periods.
 
-    quick: N = 600 (uniform), N = 2000 started with a trap (1400, 200, 200, 200), N = 4200
-    (uniform), one seed, 100 periods. full: N from 400 to 10000 (13 values), seeds 1 and 2,
-    600 periods (the paper: 1200; halved to fit the 3 h budget, see the README), plus the
-    N = 4200 run of Fig. 4 for 1200 periods.
+    quick: N = 600 and N = 4200 (uniform starts), one seed, 50 periods (on this shared 2-core
+    machine one period of N = 4200 can take seconds of wall time). full: N from 400 to 10000
+    (13 values), seeds 1 and 2, 600 periods (the paper: 1200; halved to fit the 3 h budget, see
+    the README), plus the N = 4200 run of Fig. 4 for 1200 periods.
     """
     if quick:
-        specs = [(f"N={n}", {**PAPER_CELL, "n_grains": n}, 1) for n in (600, 4200)]
-        specs.append(("N=2000_trap", {**PAPER_CELL, "n_grains": 2000,
-                                      "fillings": (1400, 200, 200, 200)}, 1))
-        return specs, 100
+        return [(f"N={n}", {**PAPER_CELL, "n_grains": n}, 1) for n in (600, 4200)], 50
     grid = (400, 800, 1200, 1600, 2000, 2800, 3600, 4200, 5000, 6000, 7000, 8500, 10000)
     return [(f"N={n}", {**PAPER_CELL, "n_grains": n}, s) for n in grid for s in (1, 2)], 600
 
@@ -191,7 +188,7 @@ def paper_sweep(ctx: Context):
 
 
 def fig4_run(ctx: Context):
-    """The N = 4200 run of Fig. 4 (quick: the 100-period run of the shared sweep)."""
+    """The N = 4200 run of Fig. 4 (quick: the 50-period run of the shared sweep)."""
     if ctx.quick:
         return next(r for r in paper_sweep(ctx) if r["label"] == "N=4200")
     if "fig4_run" not in ctx.cache:

@@ -24,7 +24,7 @@ THRESHOLD = 0.3
 
 def _configs(quick: bool):
     if quick:
-        return {"main": dict(grid=(500, 1400), seeds=(1,), n_periods=100, eps=0.9)}
+        return {"main": dict(grid=(500, 1400), seeds=(1,), n_periods=60, eps=0.9)}
     return {"main": dict(grid=(600, 700, 800, 900, 1000, 1100, 1200, 1400), seeds=(1, 2),
                          n_periods=400, eps=0.9),
             "eps=0.85": dict(grid=(500, 700, 900, 1100, 1400), seeds=(1,), n_periods=300, eps=0.85),
@@ -132,11 +132,11 @@ def run(ctx: Context) -> list[Check]:
                 c_lo = [r["clustered"] for r in res if r["n"] == lo]
                 c_hi = [r["clustered"] for r in res if r["n"] == hi]
                 # quick assertion: the gas well below the onset stays a gas and a compartment well
-                # above it clusters within 100 periods (SPEC: 1100-2000 clustered, 900 never did),
+                # above it clusters within 60 periods (measured: N = 1400 clusters after 20-25 periods; SPEC: 1100-2000 clustered, 900 never did),
                 # so the onset is bracketed by [500, 1400], which contains the paper's 808
                 ok = (not any(c_lo)) and all(c_hi)
                 rows.append(Check("criterion", "onset bracket [gas N, clustered N]", (lo, hi), PAPER_NC,
-                                  "808 inside the bracket (quick: 2 N values, 100 periods)",
+                                  "808 inside the bracket (quick: 2 N values, 60 periods)",
                                   verdict(ok and lo < PAPER_NC < hi)))
             else:
                 # tolerance +-100 grains: the grid spacing (100) brackets N_c to +-50, and the

@@ -47,7 +47,7 @@ def run(ctx: Context) -> list[Check]:
     note = (f"per-run spread (std) side {spread[0]:.3f}, diagonal {spread[1]:.3f} over {len(per_run)} runs; "
             f"outflow grains {int(est.outflow.sum())}")
     if ctx.quick:
-        rows += [Check("eq10_flux_matrix", "c_side", side, PAPER_SIDE, "info (quick: 3 runs, 100 periods)",
+        rows += [Check("eq10_flux_matrix", "c_side", side, PAPER_SIDE, "info (quick: 2 runs, 50 periods)",
                        "INFO", note=note),
                  Check("eq10_flux_matrix", "c_diagonal", diag, PAPER_DIAGONAL, "info (quick)", "INFO")]
     else:

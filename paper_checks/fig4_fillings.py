@@ -1,7 +1,7 @@
 """fig4_fillings: N = 4200, 1200 periods: MD fillings against time, the iterative model and the
 asymptotic states on the same plot (paper Fig. 4: two traps, in diagonal compartments).
 
-MD: the paper's cell from a uniform random start (full: 1200 periods; quick: the 100-period
+MD: the paper's cell from a uniform random start (full: 1200 periods; quick: the 50-period
 run of the shared sweep). The iterative model starts from the MD's initial fillings; the
 asymptotic states are the stable stationary states at N = 4200. F and C: measured (full) or
 the example flux and Eq. (10) (quick).
@@ -31,8 +31,8 @@ def run(ctx: Context) -> list[Check]:
     two_diag = [s for s in stable if regime(s.fillings / n) == "two traps"
                 and tuple(sorted(np.argsort(s.fillings)[-2:].tolist())) in DIAGONAL_PAIRS]
     if ctx.quick:
-        rows.append(Check("fig4_fillings", "MD regime after 100 periods", md_reg, "two traps",
-                          "info (quick: 100 of 1200 periods)", "INFO"))
+        rows.append(Check("fig4_fillings", "MD regime after 50 periods", md_reg, "two traps",
+                          "info (quick: 50 of 1200 periods)", "INFO"))
         rows.append(Check("fig4_fillings", "stable states at N=4200", len(stable), "two diagonal traps",
                           "info", "INFO", note=f"{source}: levels {levels}"))
     else:

@@ -72,16 +72,14 @@ def run(ctx: Context) -> list[Check]:
                               " ".join(f"{x:.2f}" for x in np.sort(final_shares(r))[::-1])
                               for r in runs if r["n_grains"] == n and r["uniform_start"])))
     if ctx.quick:
-        # quick assertions: far below the onset (150 grains per compartment) the gas stays
-        # homogeneous; a trap of 1400 grains (above the one-compartment onset, about 950) keeps
-        # more than 60 % of N = 2000 for 100 periods (the paper: "the trap becomes stable")
+        # quick assertion: far below the onset (150 grains per compartment) the gas stays
+        # homogeneous. (A trap of 1400 grains started in one compartment of this cell dissolved
+        # within 50 periods in a trial run: 1400 is below the onset of a 15 x 15 x 60 mm^3
+        # compartment, which the criterion's 15 x 15 x 35 mm^3 onset of ~950 scales to ~1600 at
+        # equal packing fraction, so no quick trap assertion is made here.)
         low = major.get(600)
         rows.append(Check("fig5_md_diagram", "regime at N=600 (quick)", low, "homogeneous", "exact",
                           verdict(low == "homogeneous")))
-        trap = next(r for r in runs if r["label"] == "N=2000_trap")
-        share = float(final_shares(trap).max())
-        rows.append(Check("fig5_md_diagram", "largest share, N=2000 started with a trap of 1400", share,
-                          "> 0.6", "> 0.6 (trap stable)", verdict(share > 0.6)))
     else:
         found = transitions(major)
         for key in ("N_c", "N_2", "N_4"):

@@ -33,13 +33,13 @@ def run(ctx: Context) -> list[Check]:
     n, p, cnt = stats.n_values, stats.escape_probability, stats.n_observations
     ok = bool(np.all((p[n > 0] >= 0) & (p[n > 0] <= 1)))
     rows.append(Check("fig6_flux", "0 <= p_n <= 1 for all n", ok, True, "exact", verdict(ok)))
-    # traps: a dense compartment lets a smaller share of its grains out than a dilute one
+    # Eq. (8): p_n decreases with n (denser compartments let a smaller share of their grains out)
     dil, dense = (n > 0) & (n < 400), n > 900
     if dil.any() and dense.any():
         pd = float(np.average(p[dil], weights=cnt[dil]))
         pc = float(np.average(p[dense], weights=cnt[dense]))
         rows.append(Check("fig6_flux", "p_n (n < 400) / p_n (n > 900)", pd / pc, "> 1",
-                          "> 1 (dense compartments trap)", verdict(pd > pc)))
+                          "> 1 (p_n decreasing)", verdict(pd > pc)))
     bt = stats.binomial_test(min_observations=50)
     disp = stats.dispersion
     good = np.isfinite(disp) & (cnt >= 50)
@@ -54,7 +54,7 @@ def run(ctx: Context) -> list[Check]:
     note = (f"C1={F.c1:.3g} C2={F.c2:.3g} p={F.p:.3g} +-{u.get('p', float('nan')):.2g}; "
             f"N_m +-{u.get('capacity', float('nan')):.0f} (fit)")
     if ctx.quick:
-        rows.append(Check("fig6_flux", "N_m (fit)", F.capacity, PAPER_NM, "info (quick: fillings <= ~1500)",
+        rows.append(Check("fig6_flux", "N_m (fit)", F.capacity, PAPER_NM, "info (quick: 2 runs, 50 periods, fillings <= ~1200)",
                           "INFO", note=note))
     else:
         # +-25 %: the minimum of F sits on a long, nearly flat plateau, so N_m is ill-conditioned

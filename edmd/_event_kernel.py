@@ -341,10 +341,8 @@ def advance(S, C, E, t_end, geom, params, periodic, counters, log, log_len):
             predict(S, C, E, k, t, geom, params, periodic)
             _reschedule(E, k)
             continue
-        if kind == ph.EV_HORIZON:
-            counters[C_HORIZON] += 1
-        elif kind == ph.EV_NONE:
-            return STATUS_OK, t_end
+        if kind == ph.EV_HORIZON or kind == ph.EV_NONE:
+            counters[C_HORIZON] += 1            # only re-predict
         else:   # wall, edge or piston
             _move(S, g, t)
             e, elastic = ph.restitution_with_tc(eps_wall, t, S.t_last[g], S.t_last[g], tc)

@@ -243,6 +243,11 @@ def cmd_flux(a) -> int:
 
 
 def _flux_from_args(a):
+    if a.flux not in (None, "paper"):
+        from .safe_expr import parse_flux
+        expr, n = parse_flux(a.flux)
+        import reduced
+        return reduced.SympyFlux(expr, n)
     import reduced
     if a.fit:
         values = json.loads(Path(a.fit).read_text())
@@ -252,16 +257,12 @@ def _flux_from_args(a):
         if not all(isinstance(values.get(k), (int, float)) for k in keys):
             raise UserError(f"--fit={a.fit} must hold the numbers {', '.join(keys)}")
         return reduced.PaperFlux(**{k: float(values[k]) for k in keys})
-    if a.flux in (None, "paper"):
-        return reduced.example_paper_flux()
-    from .safe_expr import parse_flux
-    expr, n = parse_flux(a.flux)
-    return reduced.SympyFlux(expr, n)
+    return reduced.example_paper_flux()
 
 
 def cmd_diagram(a) -> int:
-    import reduced
     flux = _flux_from_args(a)
+    import reduced
     k, m = a.compartments
     C = reduced.paper_flux_matrix() if (k, m) == (2, 2) and a.side is None else \
         reduced.lattice_flux_matrix((k, m), side=0.46 if a.side is None else a.side,

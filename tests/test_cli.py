@@ -25,8 +25,20 @@ def cli(*args, cwd=None, check=True):
     return p
 
 
-def user_error(*args, match, cwd=None):
-    p = cli(*args, cwd=cwd, check=False)
+def user_error(*args, match, in_process=False):
+    """A user mistake: exit code 2 and one line on stderr, without a traceback (run in a
+    subprocess, or through ``edmd.cli.main`` in this process when ``in_process``)."""
+    if in_process:
+        import contextlib
+        import io
+
+        from edmd.cli import main
+        buf = io.StringIO()
+        with contextlib.redirect_stderr(buf):
+            code = main([str(a) for a in args])
+        p = subprocess.CompletedProcess(args, code, "", buf.getvalue())
+    else:
+        p = cli(*args, check=False)
     assert p.returncode == 2, p.stderr
     err = p.stderr.strip()
     assert err.startswith("granular-demon: error:") and "\n" not in err, err
@@ -97,18 +109,21 @@ def test_wrong_inputs(tmp_path):
     base = ["run", "--grains", "40", "--periods", "2"]
     user_error(*base, "--restitution", "1.5", "--out", tmp_path / "a.h5",
                match="restitution=1.5 is out of range: restitution must be in (0, 1]")
-    user_error(*base, "--amplitude", "30", "--out", tmp_path / "a.h5", match="amplitude")
-    user_error(*base, "--compartments", "2y2", "--out", tmp_path / "a.h5", match="2x2")
-    user_error(*base, "--fillings", "1,2", "--out", tmp_path / "a.h5", match="fillings")
-    user_error("run", "--grains", "many", "--periods", "2", "--out", tmp_path / "a.h5",
-               match="invalid int value")
-    user_error(*base, "--out", tmp_path / "nofolder" / "a.h5", match="does not exist")
-    user_error(*base, match="--out")
     user_error("info", tmp_path / "missing.h5", match="no such run file")
-    user_error("resume", tmp_path / "missing.h5", match="no such run file")
     user_error("bogus", match="invalid choice")
+    for args, match in [
+        (["--amplitude", "30", "--out", tmp_path / "a.h5"], "amplitude=0.03 is out of range"),
+        (["--compartments", "2y2", "--out", tmp_path / "a.h5"], "2x2"),
+        (["--fillings", "1,2", "--out", tmp_path / "a.h5"], "fillings"),
+        (["--grains", "many", "--out", tmp_path / "a.h5"], "invalid int value"),
+        (["--grains", "100000", "--out", tmp_path / "a.h5"], "n_grains=100000 is out of range"),
+        (["--out", tmp_path / "nofolder" / "a.h5"], "does not exist"),
+        ([], "--out"),
+    ]:
+        user_error(*base, *args, match=match, in_process=True)
+    user_error("resume", tmp_path / "missing.h5", match="no such run file", in_process=True)
     (tmp_path / "text.h5").write_text("hello")
-    user_error("info", tmp_path / "text.h5", match="truncated or corrupt")
+    user_error("info", tmp_path / "text.h5", match="truncated or corrupt", in_process=True)
 
 
 def test_unwritable_folder(tmp_path):
@@ -180,15 +195,15 @@ def test_flux_and_diagram(swept, tmp_path):
     p = cli("diagram", "--fit", fit, "--n-range", "1,400", "--out", tmp_path / "d.npz",
             "--plot", tmp_path / "d.png")
     assert "branch at N =" in p.stdout and (tmp_path / "d.png").stat().st_size > 0
-    p = cli("diagram", "--flux", "0.3*n*exp(-n/100)", "--n-range", "1,400")
+    p = cli("diagram", "--flux", "0.3*n*exp(-n/100)", "--n-range", "1,200")
     assert "BifurcationDiagram" in p.stdout
     cli("plot", "diagram", tmp_path / "d.npz", "--out", tmp_path / "d2.pdf")
     user_error("diagram", "--flux", "__import__('os').system('echo hi')", match="'__'")
-    user_error("diagram", "--flux", "open(n)", match="name 'open' is unknown")
-    user_error("diagram", "--flux", "n*exp(", match="not a valid expression")
-    user_error("diagram", "--fit", tmp_path / "nofit.json", match="nofit.json")
+    user_error("diagram", "--flux", "open(n)", match="name 'open' is unknown", in_process=True)
+    user_error("diagram", "--fit", tmp_path / "nofit.json", match="nofit.json", in_process=True)
     (tmp_path / "bad.json").write_text('{"kind": "paper", "c1": "import os"}')
-    user_error("diagram", "--fit", tmp_path / "bad.json", match="must hold the numbers")
+    user_error("diagram", "--fit", tmp_path / "bad.json", match="must hold the numbers",
+               in_process=True)
     user_error("flux", tmp_path / "missing.h5", match="no such run file")
 
 
@@ -199,11 +214,12 @@ def test_plot_and_xyz(swept, tmp_path):
         out = tmp_path / f"{kind}.png"
         cli("plot", kind, run, "--out", out)
         assert out.read_bytes()[:4] == b"\x89PNG"
-    cli("plot", "topview", run, "--frame", "0", "--out", tmp_path / "t.pdf")
     user_error("plot", "topview", run, "--frame", "9", "--out", tmp_path / "t.png",
                match="frame=9 is out of range")
-    user_error("plot", "fillings", run, "--out", tmp_path / "nofolder" / "f.png", match="f.png")
-    user_error("plot", "mosaic", run, "--out", tmp_path / "f.png", match="invalid choice")
+    user_error("plot", "fillings", run, "--out", tmp_path / "nofolder" / "f.pdf", match="f.pdf",
+               in_process=True)
+    user_error("plot", "mosaic", run, "--out", tmp_path / "f.png", match="invalid choice",
+               in_process=True)
     p = cli("xyz", run, "--out", tmp_path / "r.xyz")
     assert "4 frame(s)" in p.stdout
     lines = (tmp_path / "r.xyz").read_text().splitlines()

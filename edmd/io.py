@@ -20,8 +20,9 @@ complete, consistent one. Layout (``SCHEMA_VERSION`` 1)::
     /particles/all/{position,velocity}/{step,time,value}   H5MD time series [m, m/s]
 
 Every attribute is a plain number, string or numeric array (``None`` is an empty
-attribute); nothing is pickled or evaluated on load. The checksum covers every dataset, so a
-corrupt, truncated or half-written file raises :class:`RunFileError` rather than being used.
+attribute); nothing is pickled or evaluated on load. The checksum covers every dataset and
+attribute, so a corrupt, truncated or half-written file raises :class:`RunFileError` rather
+than being used.
 """
 from __future__ import annotations
 
@@ -218,13 +219,23 @@ class RunFile:
 
 
 # -- checksum ----------------------------------------------------------------------------------------
-def _checksum(datasets: dict) -> str:
+def _digest(f) -> tuple[str, dict]:
+    """sha256 over every attribute (but the checksum) and dataset of an open file, in name
+    order, and the datasets read."""
     h = hashlib.sha256()
-    for path in sorted(datasets):
-        arr = np.ascontiguousarray(datasets[path])
-        h.update(f"{path}|{arr.dtype.str}|{arr.shape}|".encode())
-        h.update(arr.tobytes())
-    return h.hexdigest()
+    datasets = {}
+    names = []
+    f.visit(names.append)
+    for name in ["", *sorted(names)]:
+        obj = f[name] if name else f
+        attrs = {k: _from_attr(obj.attrs[k]) for k in obj.attrs if name or k != "checksum"}
+        h.update(f"{name}|{sorted(attrs.items())!r}|".encode())
+        if isinstance(obj, h5py.Dataset):
+            arr = np.ascontiguousarray(obj[()])
+            datasets[name] = arr
+            h.update(f"{arr.dtype.str}|{arr.shape}|".encode())
+            h.update(arr.tobytes())
+    return h.hexdigest(), datasets
 
 
 def _datasets_of(rf: RunFile) -> dict:
@@ -262,7 +273,7 @@ def write_run_file(path, rf: RunFile) -> None:
     tmp = path.with_name(path.name + ".tmp")
     datasets = _datasets_of(rf)
     try:
-        with open(tmp, "wb") as fh:
+        with open(tmp, "w+b") as fh:
             with h5py.File(fh, "w") as f:
                 _fill(f, rf, datasets, __version__)
             fh.flush()
@@ -285,7 +296,6 @@ def _fill(f, rf: RunFile, datasets: dict, version: str) -> None:
     f.attrs["format"] = FORMAT
     f.attrs["schema_version"] = SCHEMA_VERSION
     f.attrs["complete"] = bool(rf.complete)
-    f.attrs["checksum"] = _checksum(datasets)
     h5md = f.create_group("h5md")
     h5md.attrs["version"] = np.array([1, 1])
     h5md.create_group("author").attrs["name"] = "granular-demon"
@@ -320,6 +330,8 @@ def _fill(f, rf: RunFile, datasets: dict, version: str) -> None:
     for name, unit in (("position", "m"), ("velocity", "m s-1")):
         f[f"particles/all/{name}/value"].attrs["unit"] = unit
         f[f"particles/all/{name}/time"].attrs["unit"] = "s"
+    f.flush()
+    f.attrs["checksum"] = _digest(f)[0]
 
 
 def _boundary(container) -> tuple:
@@ -393,13 +405,8 @@ def _read(f, path: Path) -> RunFile:
     if version != SCHEMA_VERSION:
         raise RunFileError(f"{path}: schema_version={version!r} is not supported: it must be "
                            f"{SCHEMA_VERSION}")
-    datasets = {}
-
-    def collect(name, obj):
-        if isinstance(obj, h5py.Dataset) and name != "particles/all/box/edges":
-            datasets[name] = obj[()]
-    f.visititems(collect)
-    if _checksum(datasets) != _from_attr(f.attrs["checksum"]):
+    digest, datasets = _digest(f)
+    if digest != _from_attr(f.attrs.get("checksum", "")):
         raise RunFileError(f"{path}: checksum mismatch: the file is corrupt")
     par = _read_attrs(f["parameters"])
     ctype = par["container_type"]
@@ -498,8 +505,7 @@ def describe(rf: RunFile) -> str:
                  f"wall eps = {g.effective_wall_restitution:g}, mu = {g.friction:g}")
     lines.append(f"engine: {rf.engine} {rf.engine_options or ''}".rstrip()
                  + f", seed: {rf.seed}")
-    if r.n_samples >= 0:
-        lines.append(f"fillings: start {r.fillings[0].tolist()}, last {r.fillings[-1].tolist()}")
+    lines.append(f"fillings: start {r.fillings[0].tolist()}, last {r.fillings[-1].tolist()}")
     lines.append(f"time: {r.times[0]:g} .. {r.times[-1]:g} s")
     ev = r.stats.get("events")
     if ev is not None:

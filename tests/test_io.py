@@ -227,3 +227,13 @@ def test_full_disk_keeps_the_last_good_file(straight, tmp_path, monkeypatch):
     assert not out.with_name(out.name + ".tmp").exists()
     assert read_run_file(out).periods_done == 2
     assert np.array_equal(edmd.Simulation.resume(out).fillings, run.fillings)
+
+
+def test_changed_attribute_is_refused(straight, tmp_path):
+    path, _ = straight
+    other = tmp_path / "edited.h5"
+    other.write_bytes(path.read_bytes())
+    with h5py.File(other, "a") as f:
+        f["parameters/grains"].attrs["restitution"] = 0.5
+    with pytest.raises(RunFileError, match="checksum"):
+        edmd.load(other)

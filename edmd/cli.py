@@ -305,6 +305,14 @@ def cmd_plot(a) -> int:
     return 0
 
 
+def cmd_animate(a) -> int:
+    import matplotlib
+    matplotlib.use("Agg")
+    from .animate import animate
+    print(f"wrote {animate(a.file, a.out, fps=a.fps, dpi=a.dpi)}")
+    return 0
+
+
 def cmd_xyz(a) -> int:
     from .io import export_xyz
     n = export_xyz(a.file, a.out)
@@ -379,6 +387,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="snapshot index (-1: last; the checkpoint if none)")
     r.add_argument("--out", required=True, help="figure file (.png, .pdf)")
     r.set_defaults(func=cmd_plot)
+
+    r = sub.add_parser("animate", help="GIF of a run's snapshots (top and side views, fillings)")
+    r.add_argument("file", help="run file written with --snapshot-every")
+    r.add_argument("--out", default="run.gif", help="GIF file (default run.gif)")
+    r.add_argument("--fps", type=float, default=10.0, help="frames per second")
+    r.add_argument("--dpi", type=int, default=80)
+    r.set_defaults(func=cmd_animate)
 
     r = sub.add_parser("xyz", help="export snapshots to extended XYZ (OVITO, ASE)")
     r.add_argument("file")

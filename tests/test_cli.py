@@ -243,3 +243,16 @@ def test_flux_parser_accepts():
     from edmd.safe_expr import parse_flux
     expr, n = parse_flux("0.3*n*exp(-n/9e2) + n^2/(1+n)")
     assert sp.simplify(expr - (sp.Float(0.3) * n * sp.exp(-n / 900) + n**2 / (1 + n))) == 0
+
+
+def test_animate(tmp_path):
+    run = tmp_path / "snap.h5"
+    cli("run", "--grains", "40", "--periods", "2", "--seed", "1", "--snapshot-every", "1",
+        "--out", str(run))
+    gif = tmp_path / "run.gif"
+    cli("animate", str(run), "--out", str(gif), "--dpi", "30")
+    assert gif.stat().st_size > 0
+    plain = tmp_path / "plain.h5"
+    cli("run", "--grains", "40", "--periods", "1", "--seed", "1", "--out", str(plain))
+    p = cli("animate", str(plain), "--out", str(tmp_path / "x.gif"), check=False)
+    assert p.returncode == 2 and "snapshot" in p.stderr and "Traceback" not in p.stderr

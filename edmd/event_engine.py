@@ -141,6 +141,11 @@ class EventEngine:
         """(m, 4) array of the recorded physical events: time, type, i, j (or wall code)."""
         return self.event_log[: self._log_len[0]].copy()
 
+    def metadata(self) -> dict:
+        """The engine's derived parameters as plain values (SI units)."""
+        return {"event.tc": float(self.params[k.P_TC]), "event.cell_factor": self.cell_factor,
+                "event.cells": [int(c) for c in self.C.ncell]}
+
     def state(self) -> dict:
         """Everything needed to rebuild this engine exactly (see :meth:`from_state`)."""
         return {"positions": self.pos.copy(), "update_times": self.t_upd.copy(),

@@ -251,7 +251,8 @@ class Simulation:
                 **{f"container.{k}": v for k, v in dataclasses.asdict(self.container).items()},
                 **{f"grains.{k}": v for k, v in dataclasses.asdict(self.grains).items()},
                 "engine": self.engine.name, "seed": self.seed if isinstance(self.seed, int) else None,
-                "period": self.container.period, "tc": self.grains.tc_for(self.container.impact_speed)}
+                "period": self.container.period, "tc": self.grains.tc_for(self.container.impact_speed),
+                **(self.engine.metadata() if hasattr(self.engine, "metadata") else {})}
 
     # -- running ---------------------------------------------------------------------------------
     def _sample_times(self, n_periods, duration):

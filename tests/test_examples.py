@@ -1,6 +1,7 @@
 """Every example runs in its reduced size and writes a non-empty figure; the symbolic
 session passes as a doctest. Each script runs as a subprocess in a temporary folder."""
 import doctest
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -24,7 +25,7 @@ CASES = [
 def run_example(script, args, cwd, timeout=600):
     proc = subprocess.run([sys.executable, str(EXAMPLES / script), *args], cwd=cwd,
                           capture_output=True, text=True, timeout=timeout,
-                          env={**__import__("os").environ, "MPLBACKEND": "Agg"})
+                          env={**os.environ, "MPLBACKEND": "Agg"})
     assert proc.returncode == 0, f"{script} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-4000:]}"
     return proc
 

@@ -18,6 +18,28 @@ GRAIN_VOLUME = 4 / 3 * math.pi * 0.5e-3**3
 COMPARTMENT_VOLUME = 15e-3 * 15e-3 * (50e-3 + 2 * 5e-3)  # Lambda^2 (L + 2A), one compartment
 
 
+def pooled_dispersion(stats, *, width: int) -> float:
+    """Binomial dispersion index pooled over bins of ``width`` fillings.
+
+    In each bin p = sum X / sum n; the index is sum (X - n p)^2 / sum n p (1 - p) over every
+    observed (n, X): 1 for binomial outflows, > 1 for correlated departures, < 1 for
+    anti-correlated ones. Needs no filling to be seen many times (quick runs).
+    """
+    n = stats.pair_n.astype(float)
+    x = stats.pair_x.astype(float)
+    c = stats.pair_count.astype(float)
+    keep = n > 0
+    n, x, c = n[keep], x[keep], c[keep]
+    b = (n // width).astype(int)
+    sx = np.bincount(b, weights=c * x)
+    sn = np.bincount(b, weights=c * n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = np.where(sn > 0, sx / sn, np.nan)[b]
+    num = np.sum(c * (x - n * p) ** 2)
+    den = np.sum(c * n * p * (1 - p))
+    return float(num / den) if den > 0 else float("nan")
+
+
 def run(ctx: Context) -> list[Check]:
     import matplotlib.pyplot as plt
     rows = []
@@ -41,13 +63,11 @@ def run(ctx: Context) -> list[Check]:
         rows.append(Check("fig6_flux", "p_n (n < 400) / p_n (n > 900)", pd / pc, "> 1",
                           "> 1 (p_n decreasing)", verdict(pd > pc)))
     bt = stats.binomial_test(min_observations=50)
-    disp = stats.dispersion
-    good = np.isfinite(disp) & (cnt >= 50)
-    med = float(np.median(disp[good])) if good.any() else float("nan")
+    med = pooled_dispersion(stats, width=25 if ctx.quick else 50)
     # "roughly binomial": the variance of X_n has the binomial order of magnitude; the index
     # var / (n p (1-p)) within a factor 2 of 1 (correlated departures of a cluster widen it)
-    rows.append(Check("fig6_flux", "median dispersion var(X_n)/(n p_n (1-p_n))", med, 1.0,
-                      "0.5-2 (roughly binomial)", verdict(0.5 <= med <= 2.0) if np.isfinite(med) else "INFO",
+    rows.append(Check("fig6_flux", "dispersion sum (X - n p)^2 / sum n p (1-p), bins of n", med, 1.0,
+                      "0.5-2 (roughly binomial)", verdict(0.5 <= med <= 2.0),
                       note=repr(bt).replace("|", "/")[:120]))
     u = F.uncertainty or {}
     phi = F.capacity * GRAIN_VOLUME / COMPARTMENT_VOLUME

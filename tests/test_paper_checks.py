@@ -96,3 +96,18 @@ def test_all_quick(tmp_path):
     """The whole quick mode (a few minutes on two cores)."""
     assert main(["all", "--quick", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "summary.md").exists()
+
+
+def test_pooled_dispersion_is_one_for_binomial_outflows():
+    from reduced.statistics import FluxStatistics
+    from paper_checks.fig6_flux import pooled_dispersion
+    rng = np.random.default_rng(0)
+    n = rng.integers(100, 1000, 20000)
+    x = rng.binomial(n, 0.1)
+    pairs, counts = np.unique(np.stack([n, x]), axis=1, return_counts=True)
+    st = FluxStatistics(pair_n=pairs[0], pair_x=pairs[1], pair_count=counts)
+    assert pooled_dispersion(st, width=25) == pytest.approx(1.0, abs=0.05)
+    x2 = np.where(rng.random(n.size) < 0.5, 0, 2 * x)  # all-or-nothing departures: overdispersed
+    pairs, counts = np.unique(np.stack([n, x2]), axis=1, return_counts=True)
+    st = FluxStatistics(pair_n=pairs[0], pair_x=pairs[1], pair_count=counts)
+    assert pooled_dispersion(st, width=25) > 5

@@ -160,13 +160,15 @@ def paper_sweep_specs(quick: bool):
 
     quick: N = 600 and N = 4200 (uniform starts), one seed, 50 periods (on this shared 2-core
     machine one period of N = 4200 can take seconds of wall time). full: N from 400 to 10000
-    (13 values), seeds 1 and 2, 600 periods (the paper: 1200; halved to fit the 3 h budget, see
+    (13 values), seeds 1 and 2 (seed 1 only for 8500 and 10000), 600 periods (the paper: 1200; halved to fit the 3 h budget, see
     the README), plus the N = 4200 run of Fig. 4 for 1200 periods.
     """
     if quick:
         return [(f"N={n}", {**PAPER_CELL, "n_grains": n}, 1) for n in (600, 4200)], 50
     grid = (400, 800, 1200, 1600, 2000, 2800, 3600, 4200, 5000, 6000, 7000, 8500, 10000)
-    return [(f"N={n}", {**PAPER_CELL, "n_grains": n}, s) for n in grid for s in (1, 2)], 600
+    # two seeds per N, one for the two costliest (8500, 10000: a third of the CPU otherwise)
+    return [(f"N={n}", {**PAPER_CELL, "n_grains": n}, s) for n in grid
+            for s in ((1, 2) if n <= 7000 else (1,))], 600
 
 
 def paper_sweep(ctx: Context):

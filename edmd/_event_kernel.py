@@ -207,7 +207,7 @@ def _scan_pairs(S, C, E, g, t_now, geom, sigma, periodic, x0, x1, y0, y1, z0, z1
         E.pc[g] = S.count[partner]
 
 
-@jit
+@jit_inline
 def _predict_walls(S, E, g, geom, radius):
     """Offer grain g the side walls, partitions, edges and pistons (a cell, not a box)."""
     t0 = S.t_upd[g]
@@ -319,29 +319,24 @@ def advance(S, C, E, t_end, geom, params, periodic, counters, log, log_len):
             continue
         kind = E.kind[g]
         code = E.code[g]
+        other = -1                              # a second grain to re-predict
         if kind == ph.EV_PAIR:
             k = code
             if S.count[k] != E.pc[g]:
-                counters[C_STALE] += 1
-                predict(S, C, E, g, t, geom, params, periodic)
-                _reschedule(E, g)
-                continue
-            _move(S, g, t)
-            _move(S, k, t)
-            e, elastic = ph.restitution_with_tc(eps, t, S.t_last[g], S.t_last[k], tc)
-            nx, ny, nz = ph.pair_normal(S.pos, g, k, geom)
-            if ph.collide_pair(S.vel, S.omega, g, k, nx, ny, nz, e, mu, beta0, radius):
-                counters[C_PAIR] += 1
-                counters[C_TC] += elastic
-                _log(log, log_len, t, kind, min(g, k), max(g, k))
-            _touched(S, g, t)
-            _touched(S, k, t)
-            predict(S, C, E, g, t, geom, params, periodic)
-            _reschedule(E, g)
-            predict(S, C, E, k, t, geom, params, periodic)
-            _reschedule(E, k)
-            continue
-        if kind == ph.EV_HORIZON or kind == ph.EV_NONE:
+                counters[C_STALE] += 1          # stale: only re-predict
+            else:
+                _move(S, g, t)
+                _move(S, k, t)
+                e, elastic = ph.restitution_with_tc(eps, t, S.t_last[g], S.t_last[k], tc)
+                nx, ny, nz = ph.pair_normal(S.pos, g, k, geom)
+                if ph.collide_pair(S.vel, S.omega, g, k, nx, ny, nz, e, mu, beta0, radius):
+                    counters[C_PAIR] += 1
+                    counters[C_TC] += elastic
+                    _log(log, log_len, t, kind, min(g, k), max(g, k))
+                _touched(S, g, t)
+                _touched(S, k, t)
+                other = k
+        elif kind == ph.EV_HORIZON or kind == ph.EV_NONE:
             counters[C_HORIZON] += 1            # only re-predict
         else:   # wall, edge or piston
             _move(S, g, t)
@@ -360,8 +355,12 @@ def advance(S, C, E, t_end, geom, params, periodic, counters, log, log_len):
                 counters[C_TC] += elastic
                 _log(log, log_len, t, kind, g, code)
             _touched(S, g, t)
-        predict(S, C, E, g, t, geom, params, periodic)
-        _reschedule(E, g)
+        # one call site of the (inlined) prediction keeps the compiled kernel small
+        h = g
+        while h >= 0:
+            predict(S, C, E, h, t, geom, params, periodic)
+            _reschedule(E, h)
+            h, other = other, -1
 
 
 @jit

@@ -119,7 +119,7 @@ def pair_normal(pos, i, j, geom):
     return dx / r, dy / r, dz / r
 
 
-@jit_inline
+@jit
 def _tangential_factor(mu, beta0, eps, gn, gt):
     """(1 + beta) of Walton's rule: sticking (beta0) or sliding (Coulomb) contact."""
     if mu <= 0.0 or gt <= 0.0:
@@ -129,7 +129,7 @@ def _tangential_factor(mu, beta0, eps, gn, gt):
     return 1.0 + beta
 
 
-@jit_inline
+@jit
 def collide_pair(vel, omega, i, j, nx, ny, nz, eps, mu, beta0, radius):
     """Binary collision of equal spheres i and j with unit normal n from i to j.
 
@@ -182,7 +182,7 @@ def collide_pair(vel, omega, i, j, nx, ny, nz, eps, mu, beta0, radius):
     return True
 
 
-@jit_inline
+@jit
 def collide_wall(vel, omega, i, nx, ny, nz, wall_vz, eps, mu, beta0, radius):
     """Collision of grain i with an infinitely massive wall; n points from the grain to the wall.
 
@@ -235,7 +235,7 @@ def piston_state(t, side, geom):
     return half - s, -c
 
 
-@jit_inline
+@jit
 def _piston_gap(t, z0, vz, t0, side, geom, radius):
     """Gap f(t) [m] between grain surface and piston and its rate f'(t) [m/s]."""
     zp, vp = piston_state(t, side, geom)
@@ -245,7 +245,7 @@ def _piston_gap(t, z0, vz, t0, side, geom, radius):
     return zp - z - radius, vp - vz
 
 
-@jit_inline
+@jit
 def piston_contact_time(z0, vz, t0, side, t_from, horizon, geom, radius):
     """Next contact of a grain (lazy state z0, vz at t0) with a piston, not before ``t_from``.
 
@@ -295,7 +295,7 @@ def piston_contact_time(z0, vz, t0, side, t_from, horizon, geom, radius):
 
 
 # -- side walls, partition faces and partition end edges -------------------------------------
-@jit_inline
+@jit
 def _plane_hit(x0, vx, z0, vz, t0, n_planes, spacing, half_h, radius):
     """Next face hit along one axis: planes at j * spacing, j = 0..n_planes (outer ones full).
 
@@ -320,7 +320,7 @@ def _plane_hit(x0, vx, z0, vz, t0, n_planes, spacing, half_h, radius):
         j += step
 
 
-@jit_inline
+@jit
 def _edge_hit(x0, vx, z0, vz, t0, n_planes, spacing, half_h, radius):
     """Next hit of an end edge (lines x = j spacing, z = +-half_h, 0 < j < n_planes).
 
@@ -338,7 +338,7 @@ def _edge_hit(x0, vx, z0, vz, t0, n_planes, spacing, half_h, radius):
     return t0 + best, code
 
 
-@jit_inline
+@jit
 def wall_contact_time(x, y, z, vx, vy, vz, t0, geom, radius):
     """Next contact with a side wall, partition face or partition edge (not the pistons).
 
@@ -369,7 +369,7 @@ def wall_contact_time(x, y, z, vx, vy, vz, t0, geom, radius):
     return best, kind, code
 
 
-@jit_inline
+@jit
 def wall_normal(x, y, z, kind, code, geom):
     """Unit normal from a grain at (x, y, z) towards the wall or edge ``code`` it touches."""
     kx, ky = int(geom[G_KX]), int(geom[G_KY])

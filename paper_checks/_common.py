@@ -283,7 +283,13 @@ def model_inputs(ctx: Context):
         return (reduced.example_paper_flux(), reduced.paper_flux_matrix(),
                 "example_paper_flux + paper Eq. (10) (quick mode)")
     F, _, _ = measured_flux(ctx)
-    return F, np.asarray(measured_matrix(ctx)), "F and C measured from the MD sweep"
+    # the cell is symmetric under the square's symmetries, so the measured C's asymmetries
+    # (about +-0.01) are noise: the models use the symmetrised C built from the mean side and
+    # diagonal shares (reduced's continuation also loses branches for a slightly asymmetric C)
+    C = np.asarray(measured_matrix(ctx))
+    side = np.mean([C[i, j] for a, b in SIDE_PAIRS for i, j in ((a, b), (b, a))])
+    C_sym = reduced.lattice_flux_matrix((2, 2), side=float(side), diagonal=float(1 - 2 * side))
+    return F, C_sym, f"F and C measured from the MD sweep (C symmetrised: side {side:.3f})"
 
 
 def summary_markdown(rows, times: dict, ctx: Context) -> str:

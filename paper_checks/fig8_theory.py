@@ -20,19 +20,34 @@ N_MAX = 10000
 DIAGRAM_RANGE = 16000  # one continuation serves fig8 (shown to 10000) and fig9 (to 16000)
 
 
-def stable_regimes(diagram, grid):
-    """{N: sorted set of regimes of the ODE-stable states} from the continuation."""
-    out = {}
-    for n in grid:
-        out[n] = sorted({regime(f / n) for f, st in diagram.states_at(n) if st})
+def states_with_stability(diagram, F, C, n):
+    """[(fillings, ODE-stable, map-stable)] where the branches cross N = ``n``.
+
+    Stability is recomputed from the restricted Jacobian at the interpolated fillings rather
+    than taken from the nearer branch point (``BifurcationDiagram.states_at``), which can be on
+    the other side of a breakpoint of F when a state sits within one step of it.
+    """
+    import reduced
+    out = []
+    for f, _ in diagram.states_at(float(n)):
+        lam = np.linalg.eigvals(reduced.restricted_jacobian(F, C, f))
+        out.append((f, bool(np.all(lam.real < 0)), bool(np.all(np.abs(1 + lam) < 1))))
     return out
 
 
-def two_trap_pairs(diagram, grid):
+def stable_regimes(diagram, F, C, grid):
+    """{N: sorted set of regimes of the ODE-stable states} from the continuation."""
+    out = {}
+    for n in grid:
+        out[n] = sorted({regime(f / n) for f, st, _ in states_with_stability(diagram, F, C, n) if st})
+    return out
+
+
+def two_trap_pairs(diagram, F, C, grid):
     """Compartment pairs holding the traps of every stable two-trap state on ``grid``."""
     pairs = set()
     for n in grid:
-        for f, st in diagram.states_at(n):
+        for f, st, _ in states_with_stability(diagram, F, C, n):
             if st and regime(f / n) == "two traps":
                 pairs.add(tuple(sorted(np.argsort(f)[-2:].tolist())))
     return pairs
@@ -68,16 +83,16 @@ def run(ctx: Context) -> list[Check]:
     agree = True
     for n in (1000, 4200):
         a = [s.fillings for s in reduced.stationary_states(F, C, n) if s.stable]
-        b = [f for f, st in diagram.states_at(n) if st]
+        b = [f for f, st, _ in states_with_stability(diagram, F, C, n) if st]
         agree &= len(a) == len(b) and all(min(np.max(np.abs(x - y)) for y in b) < 1e-3 * n for x in a)
     rows.append(Check("fig8_theory", "stable states: sum functions == continuation (N=1000, 4200)",
                       agree, True, "1e-3 N", verdict(agree), note=source))
     grid = np.linspace(100, N_MAX - 100, 99)
-    stab = stable_regimes(diagram, grid)
+    stab = stable_regimes(diagram, F, C, grid)
     low = stab[grid[0]]
     rows.append(Check("fig8_theory", f"stable regimes at N={grid[0]:.0f}", ", ".join(low), "homogeneous",
                       "homogeneous stable", verdict("homogeneous" in low)))
-    pairs = two_trap_pairs(diagram, grid)
+    pairs = two_trap_pairs(diagram, F, C, grid)
     diagonal = {tuple(sorted(p)) for p in DIAGONAL_PAIRS}
     ok = bool(pairs & diagonal)
     rows.append(Check("fig8_theory", "a stable two-trap state in diagonal compartments exists", ok, True,

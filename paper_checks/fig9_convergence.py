@@ -5,8 +5,9 @@ The iterative model, Eqs. (11)-(12) with the paper's Gaussian noise, is run for 
 each N of a grid from ten initial conditions (homogeneous; one trap; two diagonal traps; two
 side traps; three traps; five random Dirichlet(1) splits), two realisations each. A realisation
 has landed when its mean over the last 1000 steps is within 5 % of N (max over compartments)
-of a stationary state that is stable for the map n -> n + C^T F(n) (from the continuation of
-fig8, all |1 + lambda| < 1 for the restricted Jacobian). F and C: measured (full) or the example flux and Eq. (10) (quick).
+of a stationary state that is stable for the ODE (11), the paper's theory (from the continuation
+of fig8, stability recomputed from the restricted Jacobian); how many of those states are
+unstable for the map n -> n + C^T F(n) (some |1 + lambda| > 1) is printed. F and C: measured (full) or the example flux and Eq. (10) (quick).
 """
 from __future__ import annotations
 
@@ -32,7 +33,7 @@ def initial_conditions(n_total: int, rng) -> np.ndarray:
 def run(ctx: Context) -> list[Check]:
     import matplotlib.pyplot as plt
     import reduced
-    from .fig8_theory import get_diagram
+    from .fig8_theory import get_diagram, states_with_stability
     diagram, F, C, source = get_diagram(ctx)
     rng = np.random.default_rng(9)
     grid = np.linspace(500, 16000, 8 if ctx.quick else 32).round()
@@ -40,9 +41,11 @@ def run(ctx: Context) -> list[Check]:
     landed = total = 0
     missed = []
     pairs = {"diagonal": 0, "side": 0}
+    on_map_unstable = 0
     for k, n in enumerate(grid):
-        states = [f for f, st in diagram.states_at(float(n))
-                  if st and np.all(np.abs(1 + np.linalg.eigvals(reduced.restricted_jacobian(F, C, f))) < 1)]
+        found = states_with_stability(diagram, F, C, n)
+        states = [f for f, st, _ in found if st]
+        map_stable = [sm for _, st, sm in found if st]
         for s in states:
             ax.plot([n] * 4, s / n, "s", color="0.3", ms=5, mfc="none", label="TH (stable)" if k == 0 else None)
         n0 = np.repeat(initial_conditions(n, rng), 2, axis=0)
@@ -53,8 +56,10 @@ def run(ctx: Context) -> list[Check]:
             if regime(f / n) == "two traps":
                 pair = tuple(sorted(np.argsort(f)[-2:].tolist()))
                 pairs["diagonal" if pair in DIAGONAL_PAIRS else "side"] += 1
-            d = min((np.max(np.abs(f - s)) for s in states), default=np.inf)
-            ok = d < LANDED * n
+            dist = [np.max(np.abs(f - s)) for s in states]
+            ok = bool(dist) and min(dist) < LANDED * n
+            if ok and not map_stable[int(np.argmin(dist))]:
+                on_map_unstable += 1
             landed += ok
             total += 1
             if not ok:
@@ -62,10 +67,12 @@ def run(ctx: Context) -> list[Check]:
         ax.plot(np.repeat(n, final.size), (final / n).ravel(), ".", color="0.7", ms=3,
                 label="IT (12000 steps)" if k == 0 else None)
     share = landed / total
-    rows = [Check("fig9_convergence", "share of realisations on a stable stationary state", share, 1.0,
+    rows = [Check("fig9_convergence", "share of realisations on an ODE-stable stationary state", share, 1.0,
                   f">= {REQUIRED} (within {LANDED:.0%} of N)", verdict(share >= REQUIRED),
                   note=f"{total} realisations, {len(grid)} N in [500, 16000]; {source}"
                   + (f"; first misses {missed[:3]}" if missed else ""))]
+    rows.append(Check("fig9_convergence", "landed realisations whose state is unstable for the map", on_map_unstable,
+                      "-", "info", "INFO", note="ODE-stable, |1 + lambda| > 1: the noisy map circles it"))
     rows.append(Check("fig9_convergence", "two-trap finals in diagonal / side pairs",
                       (pairs["diagonal"], pairs["side"]), "diagonal preferred", "info", "INFO",
                       note="initial conditions include both pair kinds"))

@@ -13,7 +13,10 @@ State is passed as three named tuples of arrays: ``S`` (grains), ``C`` (cells), 
 """
 from collections import namedtuple
 
+import numba as nb
 import numpy as np
+from numba import types
+from numba.extending import intrinsic
 
 from . import physics as ph
 from .physics import jit, jit_inline
@@ -31,6 +34,49 @@ P_EPS, P_EPS_WALL, P_MU, P_BETA0, P_RADIUS, P_TC, P_STALL, P_SIZE = range(8)
 STATUS_OK, STATUS_STALLED = 0, 1
 #: Default number of consecutive events without the clock moving that declares a stall.
 STALL_EVENTS = 1_000_000
+
+
+# -- unowned views: numba reference-counts every array it passes around with atomic
+# operations, which cost the event loop two thirds of its time; views built from raw
+# pointers carry no reference count (their owners, the arguments of advance(), outlive them).
+def _pointer_intrinsic(dtype):
+    @intrinsic
+    def as_pointer(typingctx, address):
+        sig = types.CPointer(dtype)(address)
+
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(dtype)))
+        return sig, codegen
+    return as_pointer
+
+
+_f64_pointer = _pointer_intrinsic(types.float64)
+_i64_pointer = _pointer_intrinsic(types.int64)
+
+
+@jit_inline
+def _unowned_f(a):
+    return nb.carray(_f64_pointer(a.ctypes.data), a.shape)
+
+
+@jit_inline
+def _unowned_i(a):
+    return nb.carray(_i64_pointer(a.ctypes.data), a.shape)
+
+
+@jit_inline
+def _unowned_state(S, C, E):
+    """The state tuples rebuilt from unowned views of the same (C-contiguous) arrays."""
+    S = GrainArrays(_unowned_f(S.pos), _unowned_f(S.vel), _unowned_f(S.omega),
+                    _unowned_f(S.t_upd), _unowned_f(S.t_last), _unowned_i(S.count),
+                    _unowned_f(S.pfrom))
+    C = CellArrays(_unowned_i(C.gcell), _unowned_i(C.head), _unowned_i(C.nxt),
+                   _unowned_i(C.prv), _unowned_i(C.ncell), _unowned_f(C.size),
+                   _unowned_f(C.origin))
+    E = EventArrays(_unowned_f(E.t), _unowned_i(E.kind), _unowned_i(E.code), _unowned_i(E.pc),
+                    _unowned_f(E.cr_t), _unowned_i(E.cr_code), _unowned_f(E.key),
+                    _unowned_i(E.heap), _unowned_i(E.hpos))
+    return S, C, E
 
 
 # -- binary heap over grains keyed by E.key ------------------------------------------------------
@@ -295,6 +341,9 @@ def advance(S, C, E, t_end, geom, params, periodic, counters, log, log_len):
     ``log`` (m, 4) receives (time, type, i, j or wall code) of the first m physical events
     (pair, wall, edge, piston): the trace compared with the oracle; (0, 4) logs nothing.
     """
+    S, C, E = _unowned_state(S, C, E)
+    geom, params, counters = _unowned_f(geom), _unowned_f(params), _unowned_i(counters)
+    log, log_len = _unowned_f(log), _unowned_i(log_len)
     eps, eps_wall = params[P_EPS], params[P_EPS_WALL]
     mu, beta0, radius, tc = params[P_MU], params[P_BETA0], params[P_RADIUS], params[P_TC]
     t_prev = -ph.INF

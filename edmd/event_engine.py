@@ -65,18 +65,19 @@ class EventEngine:
         self.container, self.grains = container, grains
         self.geom = container.kernel_array()
         self.params = kernel_params(grains, container, stall_events)
-        self.pos = np.array(positions, dtype=np.float64).reshape(n, 3)
-        self.vel = np.array(velocities, dtype=np.float64).reshape(n, 3)
+        # C-contiguous copies: the kernel works on raw views of these arrays
+        self.pos = np.array(positions, dtype=np.float64, order="C").reshape(n, 3)
+        self.vel = np.array(velocities, dtype=np.float64, order="C").reshape(n, 3)
         self.omega = (np.zeros((n, 3)) if angular_velocities is None
-                      else np.array(angular_velocities, dtype=np.float64).reshape(n, 3))
+                      else np.array(angular_velocities, dtype=np.float64, order="C").reshape(n, 3))
         self.time = float(time)
         self.t_upd = (np.full(n, self.time) if update_times is None
-                      else np.array(update_times, dtype=np.float64).reshape(n))
+                      else np.array(update_times, dtype=np.float64, order="C").reshape(n))
         self.t_last = (np.full(n, -math.inf) if last_collision is None
-                       else np.array(last_collision, dtype=np.float64))
+                       else np.array(last_collision, dtype=np.float64, order="C"))
         self.count = np.zeros(n, np.int64)
         self.pfrom = (np.full((n, 2), self.time) if piston_progress is None
-                      else np.array(piston_progress, dtype=np.float64).reshape(n, 2))
+                      else np.array(piston_progress, dtype=np.float64, order="C").reshape(n, 2))
         self.counters = np.zeros(k.C_SIZE, np.int64)
         self.event_log = np.zeros((log_size, 4))
         self._log_len = np.zeros(1, np.int64)
@@ -144,7 +145,7 @@ class EventEngine:
     def metadata(self) -> dict:
         """The engine's derived parameters as plain values (SI units)."""
         return {"event.tc": float(self.params[k.P_TC]), "event.cell_factor": self.cell_factor,
-                "event.cells": [int(c) for c in self.C.ncell]}
+                "event.cells": tuple(int(c) for c in self.C.ncell)}
 
     def state(self) -> dict:
         """Everything needed to rebuild this engine exactly (see :meth:`from_state`)."""

@@ -80,7 +80,10 @@ def run(ctx: Context) -> list[Check]:
     np.savez(ctx.out / "fig1_ks.npz", times=times, D=ds, mean_height=zs)
     d_drive, t_evap, t_cool = phases(times, ds, drive)
     fig, ax = plt.subplots(figsize=(7, 3.5))
-    ax.plot(times, ds, lw=0.8, color="tab:red", label=f"KS D, N={N_GRAINS}")
+    ax.plot(times, ds, lw=0.4, color="tab:red", alpha=0.5, label=f"KS D (4 phases a period), N={N_GRAINS}")
+    m = len(ds) // 4 * 4
+    ax.plot(times[3:m:4], ds[:m].reshape(-1, 4).max(axis=1), lw=1.2, color="darkred",
+            label="largest D of each period")
     ax.axhline(THRESHOLD, color="k", lw=1, label="threshold 0.3")
     ax.axvline(drive, color="grey", ls="--", label="drive stopped")
     for t, name in ((t_evap, "evaporation"), (t_cool, "cooling clustering")):

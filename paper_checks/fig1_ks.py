@@ -115,7 +115,7 @@ def run(ctx: Context) -> list[Check]:
         rows.append(Check("fig1_ks", "cooling clustering: t - t_stop [s]", t_cool - drive, 5.0,
                           "within a factor 2 (2.5-10 s)", verdict(ok, known_difference=True),
                           note="cell and N of the paper's Fig. 1 unknown; eps = 0.9 assumed"))
-    cool = times > (t_evap if np.isfinite(t_evap) else drive)
+    cool = times > (t_evap if np.isfinite(t_evap) else drive) + 0.5  # after the held evaporation window
     if cool.any():
         k = int(np.argmax(np.where(cool, ds, -1)))
         rows.append(Check("fig1_ks", "largest D after the evaporation, and when (t - t_stop [s])",

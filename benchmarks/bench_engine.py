@@ -52,10 +52,12 @@ def bench_box(n, phi, collisions_per_grain=20):
     grains = edmd.Grains(n_grains=n, restitution=1.0)
     sim = edmd.Simulation(box, grains, positions=lattice_start(box, n, grains.radius, rng),
                           seed=1)
-    # melt the lattice and estimate the collision rate
-    run, _, _ = timed(sim, duration=2e-4)
-    rate = max(run.stats["collisions"], 1) / 2e-4
-    run, wall, cpu = timed(sim, duration=collisions_per_grain * n / 2 / rate)
+    # Enskog collision frequency per grain (Carnahan-Starling contact value)
+    kt_m = np.mean(np.sum(sim.velocities**2, axis=1)) / 3
+    g_contact = (1 - phi / 2) / (1 - phi) ** 3
+    omega = 4 * n / box.volume * grains.diameter**2 * g_contact * math.sqrt(math.pi * kt_m)
+    timed(sim, duration=5 / omega)                      # melt the lattice
+    run, wall, cpu = timed(sim, duration=collisions_per_grain / omega)
     return run.stats, wall, cpu
 
 

@@ -7,6 +7,7 @@ import numpy as np
 
 from . import _event_kernel as k
 from . import physics as ph
+from .engine import LazyEngine
 
 
 class StalledRunError(RuntimeError):
@@ -35,7 +36,7 @@ def kernel_params(grains, container, stall_events=k.STALL_EVENTS) -> np.ndarray:
     return p
 
 
-class EventEngine:
+class EventEngine(LazyEngine):
     """Event-driven hard spheres in a :class:`~edmd.SpaceGrainsCell` or :class:`~edmd.PeriodicBox`.
 
     Parameters
@@ -54,6 +55,7 @@ class EventEngine:
     """
 
     name = "event"
+    _count_names = staticmethod(_counter_dict)
 
     def __init__(self, container, grains, positions, velocities, angular_velocities=None,
                  time=0.0, log_size=0, update_times=None, piston_progress=None,
@@ -114,28 +116,6 @@ class EventEngine:
                 f"run stalled at t = {t:.9g} s: {int(self.params[k.P_STALL])} events without "
                 f"the clock moving (grain {g}, event '{ph.EVENT_NAMES[self.E.kind[g]]}')")
         self.time = float(t_end)
-
-    # -- state at self.time ---------------------------------------------------------------------
-    @property
-    def positions(self) -> np.ndarray:
-        """(n, 3) positions at :attr:`time` [m] (folded into the box if periodic)."""
-        p = self.pos + self.vel * (self.time - self.t_upd)[:, None]
-        return np.mod(p, self.geom[ph.G_LX]) if self.periodic else p
-
-    @property
-    def velocities(self) -> np.ndarray:
-        """(n, 3) velocities [m/s]."""
-        return self.vel.copy()
-
-    @property
-    def angular_velocities(self) -> np.ndarray:
-        """(n, 3) angular velocities [rad/s]."""
-        return self.omega.copy()
-
-    @property
-    def stats(self) -> dict:
-        """Cumulative event counts since the engine was built."""
-        return _counter_dict(self.counters)
 
     @property
     def logged_events(self) -> np.ndarray:

@@ -16,12 +16,14 @@ from sortedcontainers import SortedList
 from . import physics as ph
 from .event_engine import StalledRunError, kernel_params, _counter_dict
 from . import _event_kernel as k
+from .engine import LazyEngine
 
 
-class OracleEngine:
+class OracleEngine(LazyEngine):
     """Same constructor, state and ``advance`` as :class:`~edmd.event_engine.EventEngine`."""
 
     name = "oracle"
+    _count_names = staticmethod(_counter_dict)
 
     def __init__(self, container, grains, positions, velocities, angular_velocities=None,
                  time=0.0, log_size=0):
@@ -154,27 +156,6 @@ class OracleEngine:
             self._touch(i, t)
             self._predict(i, t)
         self.time = float(t_end)
-
-    @property
-    def positions(self) -> np.ndarray:
-        """(n, 3) positions at :attr:`time` [m]."""
-        p = self.pos + self.vel * (self.time - self.t_upd)[:, None]
-        return np.mod(p, self.geom[ph.G_LX]) if self.periodic else p
-
-    @property
-    def velocities(self) -> np.ndarray:
-        """(n, 3) velocities [m/s]."""
-        return self.vel.copy()
-
-    @property
-    def angular_velocities(self) -> np.ndarray:
-        """(n, 3) angular velocities [rad/s]."""
-        return self.omega.copy()
-
-    @property
-    def stats(self) -> dict:
-        """Cumulative event counts."""
-        return _counter_dict(self.counters)
 
     @property
     def logged_events(self) -> np.ndarray:

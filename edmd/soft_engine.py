@@ -44,6 +44,7 @@ import numpy as np
 
 from . import _soft_kernel as k
 from . import physics as ph
+from .engine import Engine
 from .params import INERTIA_FACTOR, SoftContact
 
 #: Default number of time steps per (pair) contact duration.
@@ -114,7 +115,7 @@ def _counter_dict(c: np.ndarray) -> dict:
             "tc_collisions": 0, "cell_crossings": 0, "stale_events": 0, "horizon_events": 0}
 
 
-class SoftEngine:
+class SoftEngine(Engine):
     """Soft spheres (linear spring-dashpot, regularised Coulomb friction), velocity Verlet.
 
     Parameters
@@ -155,6 +156,7 @@ class SoftEngine:
     """
 
     name = "soft"
+    _count_names = staticmethod(_counter_dict)
 
     def __init__(self, container, grains, positions, velocities, angular_velocities=None,
                  time=0.0, dt=None, steps_per_contact=STEPS_PER_CONTACT,
@@ -336,27 +338,6 @@ class SoftEngine:
             if status == k.STATUS_OVERFLOW:
                 self._grow()
         self.time = float(t_end)
-
-    # -- state at self.time -------------------------------------------------------------------
-    @property
-    def positions(self) -> np.ndarray:
-        """(n, 3) positions at :attr:`time` [m] (folded into the box if periodic)."""
-        return self.pos.copy()
-
-    @property
-    def velocities(self) -> np.ndarray:
-        """(n, 3) velocities [m/s]."""
-        return self.vel.copy()
-
-    @property
-    def angular_velocities(self) -> np.ndarray:
-        """(n, 3) angular velocities [rad/s]."""
-        return self.omega.copy()
-
-    @property
-    def stats(self) -> dict:
-        """Cumulative counts since the engine was built (events = time steps)."""
-        return _counter_dict(self.counters)
 
     @property
     def neighbour_rebuilds(self) -> int:

@@ -10,7 +10,6 @@ these functions produce bit-identical event sequences.
 import math
 
 import numba as nb
-import numpy as np
 
 from .params import INERTIA_FACTOR
 

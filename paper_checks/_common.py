@@ -236,7 +236,7 @@ def measured_flux(ctx: Context):
         runs = paper_sweep(ctx)
         stats = reduced.flux_statistics([r["fillings"] for r in runs],
                                         [r["transitions"] for r in runs])
-        n, m, se, cnt = stats.n_values, stats.mean_outflow, stats.standard_error, stats.n_observations
+        n, m, cnt = stats.n_values, stats.mean_outflow, stats.n_observations
         n_b, m_b, s_b = bin_flux(n, m, cnt, width=25 if ctx.quick else 50)
         keep = n_b > 0
         F = reduced.fit_paper_flux(n_b[keep], m_b[keep], s_b[keep])

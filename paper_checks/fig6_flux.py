@@ -46,7 +46,7 @@ def run(ctx: Context) -> list[Check]:
     try:
         F, stats, (n_b, m_b, s_b) = measured_flux(ctx)
     except Exception as exc:  # too little data for a fit
-        F, stats, (n_b, m_b, s_b) = None, None, (None, None, None)
+        F, stats = None, None
         err = f"{type(exc).__name__}: {exc}"
     if stats is None:
         rows.append(Check("fig6_flux", "fit of Eqs. 8-9", err, "converges", "-",

@@ -75,7 +75,6 @@ def get_diagram(ctx: Context, n_max=DIAGRAM_RANGE):
 
 
 def run(ctx: Context) -> list[Check]:
-    import matplotlib.pyplot as plt
     import reduced
     diagram, F, C, source = get_diagram(ctx)
     rows = []

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 import edmd
-from edmd.event_engine import EventEngine
 from edmd.soft_engine import SoftEngine
 
 CELL = edmd.SpaceGrainsCell()

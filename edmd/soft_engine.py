@@ -142,6 +142,9 @@ class SoftEngine(Engine):
         Verlet-list skin (default 0.2 R); 0 rebuilds the neighbour list at every step.
     accelerations, angular_accelerations : (n, 3) arrays, optional
         Accelerations at ``time`` from :meth:`state`, to resume a run bit for bit.
+    impact_speed : float or None [m/s]
+        Impact speed at which the overlap is R/100 (default: the container's, twice the
+        piston speed); k_n scales as its square (a stiffness-convergence knob).
 
     Examples
     --------
@@ -161,11 +164,13 @@ class SoftEngine(Engine):
     def __init__(self, container, grains, positions, velocities, angular_velocities=None,
                  time=0.0, dt=None, steps_per_contact=STEPS_PER_CONTACT,
                  tangential_stiffness=None, skin=None, accelerations=None,
-                 angular_accelerations=None):
+                 angular_accelerations=None, impact_speed=None):
         n = grains.n_grains
         self.container, self.grains = container, grains
         self.geom = container.kernel_array()
-        v = container.impact_speed
+        v = container.impact_speed if impact_speed is None else float(impact_speed)
+        if not v > 0:
+            raise ValueError(f"impact_speed={impact_speed!r} must be > 0 [m/s]")
         self.pair_contact = SoftContact.from_grains(grains, v)
         self.wall_contact = SoftContact.from_grains(
             grains, v, restitution=grains.effective_wall_restitution, effective_mass=grains.mass)

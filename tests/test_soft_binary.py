@@ -250,3 +250,15 @@ def test_collision_conserves_momentum_and_dissipates(theta, speed, spin, mu):
 
     assert energy(eng.velocities, eng.angular_velocities) <= energy(vel0, om0) * (1 + 1e-9)
     assert eng.stats["collisions"] == 1
+
+
+def test_impact_speed_sets_the_stiffness():
+    """k_n scales as the square of the impact speed at which the overlap is R/100."""
+    cell, grains = edmd.SpaceGrainsCell(), edmd.Grains(n_grains=5)
+    base = edmd.Simulation(cell, grains, seed=1, engine="soft").engine
+    stiff = edmd.Simulation(cell, grains, seed=1, engine="soft",
+                            engine_options={"impact_speed": 2 * cell.impact_speed}).engine
+    assert stiff.stiffness == pytest.approx(4 * base.stiffness, rel=1e-12)
+    assert stiff.contact_duration == pytest.approx(base.contact_duration / 2, rel=1e-9)
+    with pytest.raises(ValueError, match="impact_speed"):
+        edmd.Simulation(cell, grains, engine="soft", engine_options={"impact_speed": -1.0})

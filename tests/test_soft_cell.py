@@ -126,8 +126,8 @@ def pooled(runs):
     return res
 
 
-def compare_driven(grains_soft, grains_hard, soft_seeds, hard_seeds, label):
-    soft = pooled([driven_observables("soft", s, grains_soft) for s in soft_seeds])
+def compare_driven(grains_soft, grains_hard, soft_seeds, hard_seeds, label, soft_options=None):
+    soft = pooled([driven_observables("soft", s, grains_soft, soft_options) for s in soft_seeds])
     hard = pooled([driven_observables("event", s, grains_hard) for s in hard_seeds])
     print(f"\n{label}: N = {N_DRIVEN}, {MEASURE} periods after {WARMUP}, blocks of {BLOCK}; "
           f"soft seeds {list(soft_seeds)}, event seeds {list(hard_seeds)}")
@@ -150,6 +150,22 @@ def test_driven_cell_smooth():
     grains = edmd.Grains(n_grains=N_DRIVEN)
     soft, hard, z, chi2 = compare_driven(grains, grains, (1, 2), range(1, 7), "smooth")
     for key in ("T", "piston", "flux"):
+        assert abs(z[key]) < 3.5, key
+    assert chi2 < 3 * (len(Z_BINS) - 1)
+
+
+@pytest.mark.slow
+def test_driven_cell_stiffer_soft_contact_approaches_hard_spheres():
+    """The smooth soft gas runs 4.7 % (2.7 sigma) hotter than the hard one at the paper's
+    stiffness; with k_n x 4 (overlap R/100 at twice the impact speed) we measured +1.0 %
+    (z = 0.7) for T and +0.7 % (z = 0.5) for grain-grain collisions: the excess is a
+    finite-stiffness effect that vanishes in the hard-sphere limit. Asserted: the same
+    z < 3.5 as the other driven-cell comparisons, now also for the collision rate."""
+    grains = edmd.Grains(n_grains=N_DRIVEN)
+    soft, hard, z, chi2 = compare_driven(grains, grains, (1, 2), range(1, 7),
+                                         "smooth, soft k_n x 4",
+                                         {"impact_speed": 2 * CELL.impact_speed})
+    for key in ("T", "pairs", "flux"):
         assert abs(z[key]) < 3.5, key
     assert chi2 < 3 * (len(Z_BINS) - 1)
 

@@ -105,8 +105,8 @@ def _sift_down(heap, hpos, key, k):
         c = 2 * k + 1
         if c >= n:
             break
-        if c + 1 < n and key[heap[c + 1]] < key[heap[c]]:
-            c += 1
+        if c + 1 < n:
+            c += key[heap[c + 1]] < key[heap[c]]      # a select, not a jump
         h = heap[c]
         if key[h] >= t:
             break
@@ -179,22 +179,21 @@ def build_cells(S, C, periodic):
 
 @jit_inline
 def _predict_crossing(S, C, E, g, periodic, t_now):
-    """Next cell-boundary crossing of grain g; code 2 d + (1 if upwards)."""
+    """Next cell-boundary crossing of grain g; code 2 d + (1 if upwards).
+
+    Branch-free over the three axes (the signs of the velocity are coin tosses for the
+    branch predictor); a grid face of a walled container is never crossed."""
     best, code = ph.INF, -1
     for d in range(3):
         v = S.vel[g, d]
-        if v > 0.0:
-            if not periodic and C.gcell[g, d] + 1 >= C.ncell[d]:
-                continue
-            t = S.t_upd[g] + (C.origin[d] + (C.gcell[g, d] + 1) * C.size[d] - S.pos[g, d]) / v
-            if t < best:
-                best, code = t, 2 * d + 1
-        elif v < 0.0:
-            if not periodic and C.gcell[g, d] <= 0:
-                continue
-            t = S.t_upd[g] + (C.origin[d] + C.gcell[g, d] * C.size[d] - S.pos[g, d]) / v
-            if t < best:
-                best, code = t, 2 * d
+        up = v > 0.0
+        face = C.gcell[g, d] + up
+        t = S.t_upd[g] + (C.origin[d] + face * C.size[d] - S.pos[g, d]) / v
+        closed = (v == 0.0) | (not periodic and ((face <= 0) | (face >= C.ncell[d])))
+        t = ph.INF if closed else t
+        better = t < best
+        best = t if better else best
+        code = 2 * d + up if better else code
     E.cr_t[g] = max(best, t_now)
     E.cr_code[g] = code
 

@@ -30,10 +30,10 @@ PISTON_MAX_ITERATIONS = 64
 WALL_SLACK = 1e-12
 
 INF = math.inf
-jit = nb.njit(cache=True)
+jit = nb.njit(cache=True, error_model="numpy")
 #: Small hot functions are inlined at numba-IR level, so that the reference counting of the
 #: arrays they take is pruned inside the caller instead of paid at every call.
-jit_inline = nb.njit(cache=True, inline="always")
+jit_inline = nb.njit(cache=True, error_model="numpy", inline="always")
 
 
 @jit_inline
@@ -45,14 +45,11 @@ def sphere_contact_time(c, b, a):
     pairs give ``inf``; an approaching pair already in contact (round-off overlap) gives 0, so
     that it is collided at once rather than missed.
     """
-    if b >= 0.0:
-        return INF
-    if c <= 0.0:
-        return 0.0
+    # branch-free (selects, no jumps): in a neighbour scan the outcome is a coin toss for
+    # the branch predictor. b < 0 and c <= 0 imply disc > 0 and give 0 / (positive) = 0.
     disc = b * b - a * c
-    if disc <= 0.0:
-        return INF
-    return c / (-b + math.sqrt(disc))
+    dt = max(c, 0.0) / (math.sqrt(max(disc, 0.0)) - b)
+    return dt if (b < 0.0) & (disc > 0.0) else INF
 
 
 @jit_inline
@@ -90,8 +87,6 @@ def pair_contact_time_scalar(xi, yi, zi, uxi, uyi, uzi, ti, xj, yj, zj, uxj, uyj
         dy -= box * _nearest_image((dy + dvy * s) * inv_box)
         dz -= box * _nearest_image((dz + dvz * s) * inv_box)
     b = dx * dvx + dy * dvy + dz * dvz
-    if b >= 0.0:
-        return INF
     dt = sphere_contact_time(dx * dx + dy * dy + dz * dz - sigma * sigma, b,
                              dvx * dvx + dvy * dvy + dvz * dvz)
     return t_ref + dt

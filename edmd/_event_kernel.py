@@ -2,7 +2,7 @@
 
 Each grain holds two pending events: its earliest *main* event (pair, wall, edge, piston or
 re-prediction "horizon") and its next cell crossing; the heap key is the earlier of the two.
-The heap is an array-based binary min-heap over grains. A popped pair event whose partner has
+The heap is an array-based 4-ary min-heap over grains. A popped pair event whose partner has
 collided since the prediction (collision counters) is stale and only triggers a re-prediction.
 Cell lists (doubly linked head/next/prev arrays) cover the largest extent of the container,
 so that piston motion never moves a cell boundary; after a crossing only the nine cells that
@@ -23,7 +23,7 @@ from .physics import jit, jit_inline
 
 GrainArrays = namedtuple("GrainArrays", "pos vel omega t_upd t_last count pfrom")
 CellArrays = namedtuple("CellArrays", "gcell head nxt prv ncell size origin")
-EventArrays = namedtuple("EventArrays", "t kind code pc cr_t cr_code key heap hpos")
+EventArrays = namedtuple("EventArrays", "t kind code pc cr_t cr_code hkey heap hpos")
 
 # indices of the float parameter array
 P_EPS, P_EPS_WALL, P_MU, P_BETA0, P_RADIUS, P_TC, P_STALL, P_SIZE = range(8)
@@ -74,59 +74,69 @@ def _unowned_state(S, C, E):
                    _unowned_i(C.prv), _unowned_i(C.ncell), _unowned_f(C.size),
                    _unowned_f(C.origin))
     E = EventArrays(_unowned_f(E.t), _unowned_i(E.kind), _unowned_i(E.code), _unowned_i(E.pc),
-                    _unowned_f(E.cr_t), _unowned_i(E.cr_code), _unowned_f(E.key),
+                    _unowned_f(E.cr_t), _unowned_i(E.cr_code), _unowned_f(E.hkey),
                     _unowned_i(E.heap), _unowned_i(E.hpos))
     return S, C, E
 
 
-# -- binary heap over grains keyed by E.key ------------------------------------------------------
+# -- 4-ary heap of grains, keys stored in heap order ---------------------------------------------
+# Slot k holds grain heap[k] with key hkey[k] = min(t, cr_t) of that grain; hpos[g] is g's slot.
+# Four children per node halve the depth of a binary heap, and the children's keys sit side by
+# side in memory: a reschedule, one per event, touches a few cache lines instead of log2(N).
 @jit_inline
-def _sift_up(heap, hpos, key, k):
-    g = heap[k]
-    t = key[g]
+def _heap_place(E, k, g, t):
+    E.heap[k] = g
+    E.hkey[k] = t
+    E.hpos[g] = k
+
+
+@jit_inline
+def _sift_up(E, k, g, t):
+    """Move grain g with key t from slot k towards the root."""
     while k > 0:
-        parent = (k - 1) >> 1
-        p = heap[parent]
-        if key[p] <= t:
+        p = (k - 1) >> 2
+        if E.hkey[p] <= t:
             break
-        heap[k] = p
-        hpos[p] = k
-        k = parent
-    heap[k] = g
-    hpos[g] = k
+        _heap_place(E, k, E.heap[p], E.hkey[p])
+        k = p
+    _heap_place(E, k, g, t)
 
 
 @jit_inline
-def _sift_down(heap, hpos, key, k):
-    n = heap.shape[0]
-    g = heap[k]
-    t = key[g]
+def _sift_down(E, k, g, t):
+    """Move grain g with key t from slot k towards the leaves."""
+    n = E.heap.shape[0]
+    hkey = E.hkey
     while True:
-        c = 2 * k + 1
+        c = 4 * k + 1
         if c >= n:
             break
-        if c + 1 < n:
-            c += key[heap[c + 1]] < key[heap[c]]      # a select, not a jump
-        h = heap[c]
-        if key[h] >= t:
+        m, km = c, hkey[c]
+        if c + 3 < n:                   # a full node: three selects, no jumps
+            m1, k1 = (c + 1, hkey[c + 1]) if hkey[c + 1] < km else (m, km)
+            m2, k2 = (c + 3, hkey[c + 3]) if hkey[c + 3] < hkey[c + 2] else (c + 2, hkey[c + 2])
+            m, km = (m2, k2) if k2 < k1 else (m1, k1)
+        else:
+            for j in range(c + 1, n):
+                if hkey[j] < km:
+                    m, km = j, hkey[j]
+        if km >= t:
             break
-        heap[k] = h
-        hpos[h] = k
-        k = c
-    heap[k] = g
-    hpos[g] = k
+        _heap_place(E, k, E.heap[m], km)
+        k = m
+    _heap_place(E, k, g, t)
 
 
 @jit_inline
 def _reschedule(E, g):
     """Refresh grain g's heap key after its events changed."""
     new = min(E.t[g], E.cr_t[g])
-    old = E.key[g]
-    E.key[g] = new
+    k = E.hpos[g]
+    old = E.hkey[k]
     if new < old:
-        _sift_up(E.heap, E.hpos, E.key, E.hpos[g])
+        _sift_up(E, k, g, new)
     elif new > old:
-        _sift_down(E.heap, E.hpos, E.key, E.hpos[g])
+        _sift_down(E, k, g, new)
 
 
 # -- cells ----------------------------------------------------------------------------------------
@@ -349,7 +359,7 @@ def advance(S, C, E, t_end, geom, params, periodic, counters, log, log_len):
     still = 0
     while True:
         g = E.heap[0]
-        t = E.key[g]
+        t = E.hkey[0]
         if t > t_end:
             return STATUS_OK, t_end
         if t > t_prev:
@@ -417,8 +427,6 @@ def predict_all(S, C, E, t_now, geom, params, periodic):
     n = S.pos.shape[0]
     for g in range(n):
         predict(S, C, E, g, t_now, geom, params, periodic)
-        E.key[g] = min(E.t[g], E.cr_t[g])
-        E.heap[g] = g
-        E.hpos[g] = g
-    for k in range(n // 2 - 1, -1, -1):
-        _sift_down(E.heap, E.hpos, E.key, k)
+        _heap_place(E, g, g, min(E.t[g], E.cr_t[g]))
+    for k in range((n - 2) // 4, -1, -1):
+        _sift_down(E, k, E.heap[k], E.hkey[k])

@@ -1,15 +1,16 @@
 """The event-driven scheduler, compiled with numba.
 
 Each grain holds two pending events: its earliest *main* event (pair, wall, edge, piston or
-re-prediction "horizon") and its next cell crossing; the heap key is the earlier of the two.
-The heap is an array-based 4-ary min-heap over grains. A popped pair event whose partner has
+re-prediction "horizon") and its next cell crossing; its key in the event calendar
+(:mod:`edmd._event_queue`, a calendar queue) is the earlier of the two. A popped pair event whose partner has
 collided since the prediction (collision counters) is stale and only triggers a re-prediction.
 Cell lists (doubly linked head/next/prev arrays) cover the largest extent of the container,
 so that piston motion never moves a cell boundary; after a crossing only the nine cells that
 entered the neighbourhood are scanned. Grain states are lazy (position at the grain's own
 update time). All the physics comes from :mod:`edmd.physics`.
 
-State is passed as three named tuples of arrays: ``S`` (grains), ``C`` (cells), ``E`` (events).
+State is passed as named tuples of arrays: ``S`` (grains), ``C`` (cells), ``E`` (events) and
+``Q`` (the calendar).
 """
 from collections import namedtuple
 
@@ -18,12 +19,13 @@ import numpy as np
 from numba import types
 from numba.extending import intrinsic
 
+from . import _event_queue as q
 from . import physics as ph
 from .physics import jit, jit_inline
 
 GrainArrays = namedtuple("GrainArrays", "pos vel omega t_upd t_last count pfrom")
 CellArrays = namedtuple("CellArrays", "gcell head nxt prv ncell size origin")
-EventArrays = namedtuple("EventArrays", "t kind code pc cr_t cr_code hkey heap hpos")
+EventArrays = namedtuple("EventArrays", "t kind code pc cr_t cr_code")
 
 # indices of the float parameter array
 P_EPS, P_EPS_WALL, P_MU, P_BETA0, P_RADIUS, P_TC, P_STALL, P_SIZE = range(8)
@@ -74,69 +76,15 @@ def _unowned_state(S, C, E):
                    _unowned_i(C.prv), _unowned_i(C.ncell), _unowned_f(C.size),
                    _unowned_f(C.origin))
     E = EventArrays(_unowned_f(E.t), _unowned_i(E.kind), _unowned_i(E.code), _unowned_i(E.pc),
-                    _unowned_f(E.cr_t), _unowned_i(E.cr_code), _unowned_f(E.hkey),
-                    _unowned_i(E.heap), _unowned_i(E.hpos))
+                    _unowned_f(E.cr_t), _unowned_i(E.cr_code))
     return S, C, E
 
 
-# -- 4-ary heap of grains, keys stored in heap order ---------------------------------------------
-# Slot k holds grain heap[k] with key hkey[k] = min(t, cr_t) of that grain; hpos[g] is g's slot.
-# Four children per node halve the depth of a binary heap, and the children's keys sit side by
-# side in memory: a reschedule, one per event, touches a few cache lines instead of log2(N).
 @jit_inline
-def _heap_place(E, k, g, t):
-    E.heap[k] = g
-    E.hkey[k] = t
-    E.hpos[g] = k
-
-
-@jit_inline
-def _sift_up(E, k, g, t):
-    """Move grain g with key t from slot k towards the root."""
-    while k > 0:
-        p = (k - 1) >> 2
-        if E.hkey[p] <= t:
-            break
-        _heap_place(E, k, E.heap[p], E.hkey[p])
-        k = p
-    _heap_place(E, k, g, t)
-
-
-@jit_inline
-def _sift_down(E, k, g, t):
-    """Move grain g with key t from slot k towards the leaves."""
-    n = E.heap.shape[0]
-    hkey = E.hkey
-    while True:
-        c = 4 * k + 1
-        if c >= n:
-            break
-        m, km = c, hkey[c]
-        if c + 3 < n:                   # a full node: three selects, no jumps
-            m1, k1 = (c + 1, hkey[c + 1]) if hkey[c + 1] < km else (m, km)
-            m2, k2 = (c + 3, hkey[c + 3]) if hkey[c + 3] < hkey[c + 2] else (c + 2, hkey[c + 2])
-            m, km = (m2, k2) if k2 < k1 else (m1, k1)
-        else:
-            for j in range(c + 1, n):
-                if hkey[j] < km:
-                    m, km = j, hkey[j]
-        if km >= t:
-            break
-        _heap_place(E, k, E.heap[m], km)
-        k = m
-    _heap_place(E, k, g, t)
-
-
-@jit_inline
-def _reschedule(E, g):
-    """Refresh grain g's heap key after its events changed."""
-    new = min(E.t[g], E.cr_t[g])
-    k = E.hpos[g]
-    old = E.hkey[k]
-    if new < old:
-        _sift_up(E, k, g, new)
-    elif new > old:
-        _sift_down(E, k, g, new)
+def _unowned_queue(Q):
+    return q.QueueArrays(_unowned_f(Q.hkey), _unowned_i(Q.heap), _unowned_i(Q.hpos),
+                         _unowned_i(Q.where), _unowned_i(Q.bnext), _unowned_i(Q.bprev),
+                         _unowned_i(Q.bhead), _unowned_i(Q.istate), _unowned_f(Q.fstate))
 
 
 # -- cells ----------------------------------------------------------------------------------------
@@ -344,13 +292,15 @@ def _log(log, log_len, t, kind, a, b):
 
 
 @jit
-def advance(S, C, E, t_end, geom, params, periodic, counters, log, log_len):
+def advance(S, C, E, Q, t_end, geom, params, periodic, counters, log, log_len):
     """Process every event up to ``t_end`` [s]; returns (status, time reached).
 
     ``log`` (m, 4) receives (time, type, i, j or wall code) of the first m physical events
     (pair, wall, edge, piston): the trace compared with the oracle; (0, 4) logs nothing.
     """
     S, C, E = _unowned_state(S, C, E)
+    Q = _unowned_queue(Q)
+    q.rebuild(Q, E.t, E.cr_t)
     geom, params, counters = _unowned_f(geom), _unowned_f(params), _unowned_i(counters)
     log, log_len = _unowned_f(log), _unowned_i(log_len)
     eps, eps_wall = params[P_EPS], params[P_EPS_WALL]
@@ -358,8 +308,7 @@ def advance(S, C, E, t_end, geom, params, periodic, counters, log, log_len):
     t_prev = -ph.INF
     still = 0
     while True:
-        g = E.heap[0]
-        t = E.hkey[0]
+        g, t = q.top(Q, E.t, E.cr_t)
         if t > t_end:
             return STATUS_OK, t_end
         if t > t_prev:
@@ -373,7 +322,7 @@ def advance(S, C, E, t_end, geom, params, periodic, counters, log, log_len):
         if E.cr_t[g] < E.t[g]:
             counters[C_CELL] += 1
             _cross(S, C, E, g, t, geom, params, periodic)
-            _reschedule(E, g)
+            q.reschedule(Q, g, min(E.t[g], E.cr_t[g]))
             continue
         kind = E.kind[g]
         code = E.code[g]
@@ -417,16 +366,12 @@ def advance(S, C, E, t_end, geom, params, periodic, counters, log, log_len):
         h = g
         while h >= 0:
             predict(S, C, E, h, t, geom, params, periodic)
-            _reschedule(E, h)
+            q.reschedule(Q, h, min(E.t[h], E.cr_t[h]))
             h, other = other, -1
 
 
 @jit
 def predict_all(S, C, E, t_now, geom, params, periodic):
-    """Predict every grain's events and build the heap."""
-    n = S.pos.shape[0]
-    for g in range(n):
+    """Predict every grain's events (the calendar is filled by :func:`advance`)."""
+    for g in range(S.pos.shape[0]):
         predict(S, C, E, g, t_now, geom, params, periodic)
-        _heap_place(E, g, g, min(E.t[g], E.cr_t[g]))
-    for k in range((n - 2) // 4, -1, -1):
-        _sift_down(E, k, E.heap[k], E.hkey[k])

@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from . import _event_kernel as k
+from ._event_queue import new_queue
 from . import physics as ph
 from .engine import LazyEngine
 
@@ -89,8 +90,8 @@ class EventEngine(LazyEngine):
         self.C = self._make_cells()
         k.build_cells(self.S, self.C, self.periodic)
         self.E = k.EventArrays(np.empty(n), np.empty(n, np.int64), np.empty(n, np.int64),
-                               np.empty(n, np.int64), np.empty(n), np.empty(n, np.int64),
-                               np.empty(n), np.empty(n, np.int64), np.empty(n, np.int64))
+                               np.empty(n, np.int64), np.empty(n), np.empty(n, np.int64))
+        self.Q = new_queue(n)
         k.predict_all(self.S, self.C, self.E, self.time, self.geom, self.params, self.periodic)
 
     def _make_cells(self) -> k.CellArrays:
@@ -108,10 +109,11 @@ class EventEngine(LazyEngine):
 
     def advance(self, t_end: float) -> None:
         """Process every event up to ``t_end`` [s] and stop the clock there."""
-        status, t = k.advance(self.S, self.C, self.E, float(t_end), self.geom, self.params,
-                              self.periodic, self.counters, self.event_log, self._log_len)
+        status, t = k.advance(self.S, self.C, self.E, self.Q, float(t_end), self.geom,
+                              self.params, self.periodic, self.counters, self.event_log,
+                              self._log_len)
         if status == k.STATUS_STALLED:
-            g = int(self.E.heap[0])
+            g = int(self.Q.heap[0])
             raise StalledRunError(
                 f"run stalled at t = {t:.9g} s: {int(self.params[k.P_STALL])} events without "
                 f"the clock moving (grain {g}, event '{ph.EVENT_NAMES[self.E.kind[g]]}')")

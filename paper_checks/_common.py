@@ -160,15 +160,15 @@ def paper_sweep_specs(quick: bool):
 
     quick: N = 600 and N = 4200 (uniform starts), one seed, 50 periods (on this shared 2-core
     machine one period of N = 4200 can take seconds of wall time). full: N from 400 to 10000
-    (13 values), seeds 1 and 2 (seed 1 only for 8500 and 10000), 600 periods (the paper: 1200; halved to fit the 3 h budget, see
-    the README), plus the N = 4200 run of Fig. 4 for 1200 periods.
+    (13 values), seeds 1 and 2 (seed 1 only for 8500 and 10000), 1200 periods as in the
+    paper (N = 4200, seed 1 is the run of Fig. 4).
     """
     if quick:
         return [(f"N={n}", {**PAPER_CELL, "n_grains": n}, 1) for n in (600, 4200)], 50
     grid = (400, 800, 1200, 1600, 2000, 2800, 3600, 4200, 5000, 6000, 7000, 8500, 10000)
     # two seeds per N, one for the two costliest (8500, 10000: a third of the CPU otherwise)
     return [(f"N={n}", {**PAPER_CELL, "n_grains": n}, s) for n in grid
-            for s in ((1, 2) if n <= 7000 else (1,))], 600
+            for s in ((1, 2) if n <= 7000 else (1,))], 1200
 
 
 def paper_sweep(ctx: Context):
@@ -190,18 +190,8 @@ def paper_sweep(ctx: Context):
 
 
 def fig4_run(ctx: Context):
-    """The N = 4200 run of Fig. 4 (quick: the 50-period run of the shared sweep)."""
-    if ctx.quick:
-        return next(r for r in paper_sweep(ctx) if r["label"] == "N=4200")
-    if "fig4_run" not in ctx.cache:
-        import edmd
-        (_, p, s, path), = run_tasks(ctx, "fig4", [("N=4200", {**PAPER_CELL, "n_grains": 4200}, 1)],
-                                     n_periods=1200)
-        r = edmd.load(path)
-        ctx.cache["fig4_run"] = {"n_grains": 4200, "seed": s, "label": "N=4200",
-                                 "fillings": r.fillings, "transitions": r.transitions,
-                                 "path": path, "uniform_start": True}
-    return ctx.cache["fig4_run"]
+    """The N = 4200 run of Fig. 4: the shared sweep's N = 4200, seed 1 (quick: 50 periods)."""
+    return next(r for r in paper_sweep(ctx) if r["label"] == "N=4200" and r["seed"] == 1)
 
 
 def regime(shares) -> str:
@@ -303,8 +293,8 @@ def summary_markdown(rows, times: dict, ctx: Context) -> str:
     lines += ["", "| check | seconds (wall) |", "|---|---|"]
     lines += [f"| {k} | {v:.0f} |" for k, v in times.items()]
     lines += [f"| total | {sum(times.values()):.0f} |", "",
-              f"cpus: {os.cpu_count()}, jobs: {ctx.jobs}, load average at the end: "
-              f"{', '.join(f'{x:.1f}' for x in os.getloadavg())}", ""]
+              (f"cpus: {os.cpu_count()}, jobs: {ctx.jobs}, load average at the end: "
+               f"{', '.join(f'{x:.1f}' for x in os.getloadavg())}"), ""]
     return "\n".join(lines)
 
 

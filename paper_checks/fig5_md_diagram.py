@@ -86,7 +86,7 @@ def run(ctx: Context) -> list[Check]:
             ok = within(found[key], PAPER[key], TOLERANCE[key])
             rows.append(Check("fig5_md_diagram", key, found[key], PAPER[key], f"+-{TOLERANCE[key]}",
                               verdict(ok, known_difference=bool(np.isfinite(found[key]))),
-                              note="600 periods (paper 1200), 2 seeds, hard spheres eps=0.9"))
+                              note="1200 periods, 2 seeds (1 above 7000), hard spheres eps=0.9"))
     fig, ax = plt.subplots(figsize=(7, 4))
     plot_md(ax, runs, label="MD (uniform start)")
     for key, v in PAPER.items():

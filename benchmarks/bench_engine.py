@@ -46,7 +46,12 @@ def timed(sim, **run_kw):
     return run, time.perf_counter() - w0, time.process_time() - c0
 
 
-def bench_box(n, phi, collisions_per_grain=20):
+def bench_box(n, phi, collisions_per_grain=20, repeats=3):
+    """Collision rates of ``repeats`` consecutive segments of an equilibrated elastic gas.
+
+    Returns (stats of the last segment, best and median CPU rate, best wall rate) [1/s]. On a
+    shared virtual machine single timings scatter by tens of per cent; the best of a few
+    repeats is the usual measure of what the code does (``timeit``'s convention)."""
     rng = np.random.default_rng(1)
     box = box_for(n, phi)
     grains = edmd.Grains(n_grains=n, restitution=1.0)
@@ -57,8 +62,12 @@ def bench_box(n, phi, collisions_per_grain=20):
     g_contact = (1 - phi / 2) / (1 - phi) ** 3
     omega = 4 * n / box.volume * grains.diameter**2 * g_contact * math.sqrt(math.pi * kt_m)
     timed(sim, duration=5 / omega)                      # melt the lattice
-    run, wall, cpu = timed(sim, duration=collisions_per_grain / omega)
-    return run.stats, wall, cpu
+    cpu_rates, wall_rates = [], []
+    for _ in range(repeats):
+        run, wall, cpu = timed(sim, duration=collisions_per_grain / omega)
+        cpu_rates.append(run.stats["collisions"] / cpu)
+        wall_rates.append(run.stats["collisions"] / wall)
+    return run.stats, max(cpu_rates), float(np.median(cpu_rates)), max(wall_rates)
 
 
 def bench_cell(n, n_periods):
@@ -92,17 +101,19 @@ def main():
     edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains(n_grains=50), seed=0).run(n_periods=1)
 
     if not args.paper:
-        print("\nperiodic elastic gas (20 collisions per grain)")
-        print(f"{'N':>7} {'phi':>5} {'coll/s (cpu)':>13} {'coll/s (wall)':>14} {'events/coll':>12}")
+        print("\nperiodic elastic gas (3 segments of 20 collisions per grain: best and median)")
+        print(f"{'N':>7} {'phi':>5} {'coll/s best':>12} {'median (cpu)':>13} "
+              f"{'best (wall)':>12} {'events/coll':>12}")
         sizes = (1000, 4000) if args.quick else (1000, 4000, 16000, 64000)
         for phi in (0.1, 0.3):
             for n in sizes:
-                st, wall, cpu = bench_box(n, phi)
-                line = (f"{n:>7} {phi:>5} {st['collisions'] / cpu:>13.3g} "
-                        f"{st['collisions'] / wall:>14.3g} {st['events'] / st['collisions']:>12.2f}")
+                st, best, median, wall = bench_box(n, phi)
+                line = (f"{n:>7} {phi:>5} {best:>12.3g} {median:>13.3g} {wall:>12.3g} "
+                        f"{st['events'] / st['collisions']:>12.2f}")
                 if n == 4000 and phi == 0.1:
-                    line += f"   target {TARGET_COLLISIONS_PER_S:.0f}: ratio " \
-                            f"{st['collisions'] / cpu / TARGET_COLLISIONS_PER_S:.2f}"
+                    line += (f"   target {TARGET_COLLISIONS_PER_S:.0f}: ratio "
+                             f"{best / TARGET_COLLISIONS_PER_S:.2f} (median "
+                             f"{median / TARGET_COLLISIONS_PER_S:.2f})")
                 print(line, flush=True)
         print("\npaper cell (2 x 2, L = 50 mm, A = 5 mm, f = 10 Hz, gas state from a uniform start)")
         print(f"{'N':>7} {'s/period (cpu)':>15} {'s/period (wall)':>16} {'events/period':>14}")

@@ -39,7 +39,7 @@ autosummary_generate = False
 autodoc_mock_imports = []
 
 nitpicky = False
-exclude_patterns = ["_build"]
+exclude_patterns = ["_build", "paper_checks_full"]
 html_theme = "alabaster"
 html_static_path = []
 

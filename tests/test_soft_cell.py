@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 
 import edmd
+from edmd import physics as ph
+from edmd._event_kernel import P_TC
 from edmd.soft_engine import SoftEngine
 
 CELL = edmd.SpaceGrainsCell()
@@ -86,15 +88,33 @@ WARMUP, MEASURE, BLOCK = 5, 20, 5          # periods
 Z_BINS = np.linspace(-CELL.piston_distance / 2, CELL.piston_distance / 2, 11)
 
 
+def piston_contacts(log, t0, t1, tc):
+    """Distinct grain-piston contacts in (t0, t1] from an event-engine log: hits of a grain on
+    a piston less than ``tc`` after its previous hit on it are left out. Those are the TC rule's
+    chatter of a grain resting on the accelerating piston (elastic re-hits just under t_c
+    apart, 5.5 % of the hits in this cell, none closer than t_c / 2), one sustained contact of
+    the soft model."""
+    p = log[log[:, 1] == ph.EV_PISTON]
+    order = np.lexsort((p[:, 0], p[:, 3], p[:, 2]))
+    t, key = p[order, 0], p[order, 2] * 2 + p[order, 3]
+    repeat = np.zeros(len(t), bool)
+    repeat[1:] = (key[1:] == key[:-1]) & (np.diff(t) < tc)
+    inside = (t > t0) & (t <= t1)
+    return int(np.sum(inside & ~repeat))
+
+
 def driven_observables(engine, seed, grains, engine_options=None):
     """Per-block observables of one driven run after a warm-up.
 
     Returns a dict of arrays with one row per block of BLOCK periods: T [J] (translational
-    granular temperature at phase 0), piston collisions per grain per period, grain-grain
-    collisions per grain per period, the density profile along z at phase 0 (fractions in 10
-    bins between the mean piston positions), and the compartment flux (grains that changed
-    compartment per grain per period).
+    granular temperature at phase 0), piston contacts per grain per period (event engine:
+    :func:`piston_contacts`), grain-grain collisions per grain per period, the density profile
+    along z at phase 0 (fractions in 10 bins between the mean piston positions), and the
+    compartment flux (grains that changed compartment per grain per period).
     """
+    if engine == "event":
+        engine_options = {**(engine_options or {}), "log_size": 200 * grains.n_grains * (
+            WARMUP + MEASURE)}
     sim = edmd.Simulation(CELL, grains, seed=seed, engine=engine, engine_options=engine_options)
     sim.run(WARMUP)
     out = {"T": [], "piston": [], "pairs": [], "flux": [], "profile": []}
@@ -107,10 +127,17 @@ def driven_observables(engine, seed, grains, engine_options=None):
             temps.append(s.grains.mass * float(np.mean(np.sum(v * v, axis=1))) / 3)
             profiles.append(np.histogram(s.positions[:, 2], Z_BINS)[0] / n)
 
+        t0 = sim.time
         run = sim.run(BLOCK, callback=sample)
         off = run.transitions.sum() - np.trace(run.transitions, axis1=1, axis2=2).sum()
+        if engine == "event":
+            log = sim.engine.logged_events
+            assert len(log) < sim.engine.event_log.shape[0], "event log too short"
+            contacts = piston_contacts(log, t0, sim.time, sim.engine.params[P_TC])
+        else:
+            contacts = run.stats["piston_collisions"]
         out["T"].append(np.mean(temps))
-        out["piston"].append(run.stats["piston_collisions"] / n / BLOCK)
+        out["piston"].append(contacts / n / BLOCK)
         out["pairs"].append(run.stats["collisions"] / n / BLOCK)
         out["flux"].append(off / n / BLOCK)
         out["profile"].append(np.mean(profiles, axis=0))
@@ -118,7 +145,9 @@ def driven_observables(engine, seed, grains, engine_options=None):
 
 
 def pooled(runs):
-    """Mean and standard error over all blocks of all runs."""
+    """Mean and standard error over all blocks of all runs. Blocks of one run are nearly
+    independent: over 400 event-engine seeds the variance of the seed means is 1.19 x (block
+    variance / 4) for T and 0.9-1.05 x for the profile bins."""
     res = {}
     for key in runs[0]:
         blocks = np.concatenate([r[key] for r in runs])
@@ -145,43 +174,57 @@ def compare_driven(grains_soft, grains_hard, soft_seeds, hard_seeds, label, soft
     return soft, hard, z, chi2
 
 
+# Seeds: the seed-to-seed spread of T is 1.8 %, so two soft seeds are not enough (seeds 1
+# and 2 happen to run 2.6 % and 5 % hot, and made an earlier version of these tests report a
+# 4.7 % excess at the paper's stiffness; 12 soft seeds against 400 event seeds give +0.8 +- 0.6 %).
+SOFT_SEEDS = range(1, 9)
+EVENT_SEEDS = range(1, 49)
+
+
 @pytest.mark.slow
 def test_driven_cell_smooth():
+    """The paper's stiffness. Asserted: T, piston contacts, grain-grain collisions and the
+    compartment flux within z < 3.5; measured: +0.7 % (z = 1.0), +1.1 % (1.7), +1.6 % (2.0),
+    +1.7 % (2.5). Printed, not asserted (a finding): the density profile, chi2 = 21.4 for 10
+    bins here; with 12 soft seeds (against 400 event seeds) the soft gas has about 3.5 % fewer
+    grains in the centre, chi2 = 30.8, which event-against-event splits of the same sizes
+    exceed in 2 % of the cases. With k_n x 4 all of it agrees (next test)."""
     grains = edmd.Grains(n_grains=N_DRIVEN)
-    soft, hard, z, chi2 = compare_driven(grains, grains, (1, 2), range(1, 7), "smooth")
-    for key in ("T", "piston", "flux"):
+    soft, hard, z, chi2 = compare_driven(grains, grains, SOFT_SEEDS, EVENT_SEEDS, "smooth")
+    for key in ("T", "piston", "pairs", "flux"):
+        assert abs(z[key]) < 3.5, key
+    print(f"  finding: profile chi2 = {chi2:.1f} for {len(Z_BINS) - 1} bins at the paper's "
+          "stiffness")
+
+
+@pytest.mark.slow
+def test_driven_cell_stiffer_soft_contact_approaches_hard_spheres():
+    """With k_n x 4 (overlap R/100 at twice the impact speed) the soft gas is the hard one in
+    every observable, the density profile included; measured: T -0.6 % (z = -0.9), piston
+    contacts -1.9 % (-2.7), grain-grain collisions -0.1 % (-0.1), flux -0.5 % (-0.8), profile
+    chi2 = 14.1 for 10 bins (12 soft seeds against 400 event seeds: 21.0, exceeded by 9 % of
+    event-against-event splits)."""
+    grains = edmd.Grains(n_grains=N_DRIVEN)
+    soft, hard, z, chi2 = compare_driven(grains, grains, SOFT_SEEDS, EVENT_SEEDS,
+                                         "smooth, soft k_n x 4",
+                                         {"impact_speed": 2 * CELL.impact_speed})
+    for key in ("T", "piston", "pairs", "flux"):
         assert abs(z[key]) < 3.5, key
     assert chi2 < 3 * (len(Z_BINS) - 1)
 
 
 @pytest.mark.slow
-def test_driven_cell_stiffer_soft_contact_approaches_hard_spheres():
-    """The smooth soft gas runs 4.7 % (2.7 sigma) hotter than the hard one at the paper's
-    stiffness; with k_n x 4 (overlap R/100 at twice the impact speed) we measured +1.0 %
-    (z = 0.7) for T and +0.7 % (z = 0.5) for grain-grain collisions: the excess is a
-    finite-stiffness effect that vanishes in the hard-sphere limit. Asserted: the same
-    z < 3.5 as the other driven-cell comparisons, now also for the collision rate. Open
-    finding, printed and not asserted here: the density profile along z does not get closer
-    (chi2 = 33.5 for 10 bins at k_n x 4 against 18.1 at the paper's stiffness)."""
-    grains = edmd.Grains(n_grains=N_DRIVEN)
-    soft, hard, z, chi2 = compare_driven(grains, grains, (1, 2), range(1, 7),
-                                         "smooth, soft k_n x 4",
-                                         {"impact_speed": 2 * CELL.impact_speed})
-    for key in ("T", "pairs", "flux"):
-        assert abs(z[key]) < 3.5, key
-    print(f"  open finding: profile chi2 = {chi2:.1f} for {len(Z_BINS) - 1} bins")
-
-
-@pytest.mark.slow
 def test_driven_cell_with_friction():
-    """mu = 0.3; the hard engine gets the soft contact's sticking limit as beta0 (about 0)."""
+    """mu = 0.3; the hard engine gets the soft contact's sticking limit as beta0 (about 0).
+    Measured (4 soft seeds): T +0.8 % (z = 0.4), piston contacts +1.4 % (0.8), flux -0.3 %
+    (-0.1), grain-grain collisions +1.8 % (1.6), profile chi2 = 6.2 for 10 bins."""
     probe = SoftEngine(CELL, edmd.Grains(n_grains=1, friction=0.3), [[5e-3, 5e-3, 0.0]],
                        [[0.0, 0.0, 0.0]])
     beta0_pair, beta0_wall = probe.sticking_restitution
     print(f"\nmapped beta0: pairs {beta0_pair:.2e}, walls {beta0_wall:.2e} (hard engine: pairs')")
     soft_grains = edmd.Grains(n_grains=N_DRIVEN, friction=0.3)
     hard_grains = edmd.Grains(n_grains=N_DRIVEN, friction=0.3, tangential_restitution=beta0_pair)
-    soft, hard, z, chi2 = compare_driven(soft_grains, hard_grains, (1, 2), range(1, 7),
+    soft, hard, z, chi2 = compare_driven(soft_grains, hard_grains, range(1, 5), EVENT_SEEDS,
                                          "friction mu = 0.3")
     for key in ("T", "piston", "flux"):
         assert abs(z[key]) < 3.5, key

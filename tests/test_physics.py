@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 import edmd
 from edmd import physics as ph
@@ -33,6 +33,9 @@ def test_smooth_collision_momentum_and_energy(v1, v2, nraw, eps):
     n = _unit(nraw)
     done, vel, _ = _collide(v1, v2, (0, 0, 0), (0, 0, 0), n, eps)
     g_n = (np.subtract(v1, v2)) @ n
+    # a grazing pair (g_n = 0 up to round-off) may fall either side, depending on the order of
+    # the additions: e.g. v1 = (1.5, 0, 0), v2 = (0, 1.5, 0), n along (1, 1, 0)
+    assume(abs(g_n) > 1e-12)
     if g_n <= 0:
         assert not done
         return

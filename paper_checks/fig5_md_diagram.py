@@ -13,7 +13,8 @@ from collections import Counter
 
 import numpy as np
 
-from ._common import Check, Context, final_shares, paper_sweep, regime, verdict, within
+from ._common import (PAPER_CELL, Check, Context, final_shares, paper_sweep, regime, run_tasks,
+                      verdict, within)
 
 PAPER = {"N_c": 808, "N_2": 3000, "N_4": 6000}
 # tolerances, grains: the grid brackets each point to half a grid step (200 near N_c, 400 near
@@ -21,6 +22,8 @@ PAPER = {"N_c": 808, "N_2": 3000, "N_4": 6000}
 # region ("far more noisy", the paper) move the majority regime by up to one more half step;
 # the paper gives N_2 and N_4 only as "about"
 TOLERANCE = {"N_c": 400, "N_2": 800, "N_4": 1000}
+#: Full mode also shows how the diagram moves with eps: these N at eps = 0.85, seed 1.
+EPS_LOW, EPS_LOW_GRID = 0.85, (1200, 2000, 2800, 3600, 4200, 5000, 6000, 7000)
 
 
 def regimes_by_n(runs):
@@ -57,6 +60,16 @@ def plot_md(ax, runs, **kw):
             kw.pop("label", None)
 
 
+def low_eps_runs(ctx: Context):
+    """The runs at eps = EPS_LOW (1200 periods, seed 1), as dicts like the shared sweep's."""
+    import edmd
+    specs = [(f"N={n}", {**PAPER_CELL, "n_grains": n, "restitution": EPS_LOW}, 1)
+             for n in EPS_LOW_GRID]
+    return [{"n_grains": p["n_grains"], "fillings": edmd.load(path).fillings}
+            for _, p, _, path in run_tasks(ctx, f"paper_cell_eps{EPS_LOW}", specs,
+                                           n_periods=1200)]
+
+
 def run(ctx: Context) -> list[Check]:
     import matplotlib.pyplot as plt
     runs = paper_sweep(ctx)
@@ -89,6 +102,21 @@ def run(ctx: Context) -> list[Check]:
                               note="1200 periods, 2 seeds (1 above 7000), hard spheres eps=0.9"))
     fig, ax = plt.subplots(figsize=(7, 4))
     plot_md(ax, runs, label="MD (uniform start)")
+    if not ctx.quick:
+        low = low_eps_runs(ctx)
+        for r in low:
+            s = np.sort(final_shares(r))[::-1]
+            rows.append(Check("fig5_md_diagram", f"regime at eps={EPS_LOW} N={r['n_grains']}",
+                              regime(s), "-", "info (eps dependence)", "INFO",
+                              note="shares " + " ".join(f"{x:.2f}" for x in s)))
+            ax.plot([r["n_grains"]] * len(s), s, "rv", ms=5,
+                    label=f"MD, eps = {EPS_LOW}" if r is low[0] else None)
+        found_low = transitions({r["n_grains"]: regime(final_shares(r)) for r in low})
+        for key in ("N_c", "N_2", "N_4"):
+            rows.append(Check("fig5_md_diagram", f"{key} at eps={EPS_LOW}", found_low[key],
+                              PAPER[key], "info (eps dependence)", "INFO",
+                              note="1 seed, 1200 periods, grid " +
+                                   " ".join(str(n) for n in EPS_LOW_GRID)))
     for key, v in PAPER.items():
         ax.axvline(v, color="grey", ls="--", lw=0.8)
     ax.set_xlabel("N")

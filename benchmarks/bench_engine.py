@@ -89,6 +89,33 @@ def memory_box(n):
     return after / 1e6, (after - before) / 1e6
 
 
+def queue_ns_per_event(n, reps=2_000_000):
+    """ns per pop + reschedule of the event calendar alone, keys uniform over one window."""
+    from edmd import _event_kernel as k
+    from edmd import _event_queue as q
+    from edmd.physics import jit
+
+    @jit
+    def loop(Q, t, cr, reps):
+        Q, t, cr = k._unowned_queue(Q), k._unowned_f(t), k._unowned_f(cr)
+        x = 12345
+        for _ in range(reps):
+            g, key = q.top(Q, t, cr)
+            x = (x * 6364136223846793005 + 1442695040888963407) & 0x7FFFFFFFFFFFFFFF
+            t[g] = key + (x >> 11) * (1.0 / 4503599627370496.0)
+            q.reschedule(Q, g, t[g])
+        return x
+
+    rng = np.random.default_rng(0)
+    t, cr = rng.random(n), np.full(n, np.inf)
+    Q = q.new_queue(n)
+    q.rebuild(Q, t, cr)
+    loop(Q, t, cr, 10)
+    c0 = time.process_time()
+    loop(Q, t, cr, reps)
+    return (time.process_time() - c0) / reps * 1e9
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes only")
@@ -115,6 +142,8 @@ def main():
                              f"{best / TARGET_COLLISIONS_PER_S:.2f} (median "
                              f"{median / TARGET_COLLISIONS_PER_S:.2f})")
                 print(line, flush=True)
+        print("\nevent calendar alone (pop + reschedule, ns):  " + "  ".join(
+            f"N = {n}: {queue_ns_per_event(n):.0f}" for n in (sizes + (10**6,))), flush=True)
         print("\npaper cell (2 x 2, L = 50 mm, A = 5 mm, f = 10 Hz, gas state from a uniform start)")
         print(f"{'N':>7} {'s/period (cpu)':>15} {'s/period (wall)':>16} {'events/period':>14}")
         for n in ((1000, 4200) if args.quick else (1000, 4200, 10000)):

@@ -21,6 +21,7 @@ from numba.extending import intrinsic
 
 from . import _event_queue as q
 from . import physics as ph
+from ._linked_lists import link, unlink
 from .physics import jit, jit_inline
 
 GrainArrays = namedtuple("GrainArrays", "pos vel omega t_upd t_last count pfrom")
@@ -103,25 +104,6 @@ def _grain_cell(C, g, periodic):
     return _cell_index(C.gcell[g, 0], C.gcell[g, 1], C.gcell[g, 2], C.ncell, periodic)
 
 
-@jit_inline
-def _cell_insert(C, g, idx):
-    C.nxt[g] = C.head[idx]
-    C.prv[g] = -1
-    if C.head[idx] >= 0:
-        C.prv[C.head[idx]] = g
-    C.head[idx] = g
-
-
-@jit_inline
-def _cell_remove(C, g, idx):
-    if C.prv[g] >= 0:
-        C.nxt[C.prv[g]] = C.nxt[g]
-    else:
-        C.head[idx] = C.nxt[g]
-    if C.nxt[g] >= 0:
-        C.prv[C.nxt[g]] = C.prv[g]
-
-
 @jit
 def build_cells(S, C, periodic):
     """Assign every grain to its cell (unwrapped coordinates in a periodic box)."""
@@ -132,7 +114,7 @@ def build_cells(S, C, periodic):
             if not periodic:
                 c = min(max(c, 0), C.ncell[d] - 1)
             C.gcell[g, d] = c
-        _cell_insert(C, g, _grain_cell(C, g, periodic))
+        link(C.head, C.nxt, C.prv, g, _grain_cell(C, g, periodic))
 
 
 @jit_inline
@@ -245,11 +227,11 @@ def predict(S, C, E, g, t_now, geom, params, periodic):
 def _cross(S, C, E, g, t_now, geom, params, periodic):
     """Move grain g into its next cell and scan the nine cells that entered its neighbourhood."""
     code = E.cr_code[g]
-    _cell_remove(C, g, _grain_cell(C, g, periodic))
+    unlink(C.head, C.nxt, C.prv, g, _grain_cell(C, g, periodic))
     d = code >> 1
     step = 1 if (code & 1) else -1
     C.gcell[g, d] += step
-    _cell_insert(C, g, _grain_cell(C, g, periodic))
+    link(C.head, C.nxt, C.prv, g, _grain_cell(C, g, periodic))
     lo0, hi0, lo1, hi1, lo2, hi2 = -1, 1, -1, 1, -1, 1
     if d == 0:
         lo0 = hi0 = step
@@ -322,7 +304,7 @@ def advance(S, C, E, Q, t_end, geom, params, periodic, counters, log, log_len):
         if E.cr_t[g] < E.t[g]:
             counters[C_CELL] += 1
             _cross(S, C, E, g, t, geom, params, periodic)
-            q.reschedule(Q, g, min(E.t[g], E.cr_t[g]))
+            q.reschedule(Q, g, E.t, E.cr_t)
             continue
         kind = E.kind[g]
         code = E.code[g]
@@ -366,7 +348,7 @@ def advance(S, C, E, Q, t_end, geom, params, periodic, counters, log, log_len):
         h = g
         while h >= 0:
             predict(S, C, E, h, t, geom, params, periodic)
-            q.reschedule(Q, h, min(E.t[h], E.cr_t[h]))
+            q.reschedule(Q, h, E.t, E.cr_t)
             h, other = other, -1
 
 

@@ -11,12 +11,12 @@ order of the events is exactly the order of their keys (ties: heap order).
 ``rebuild`` fills the calendar from scratch and tunes the width to the current event rate
 (about one event per bucket); the scheduler calls it at the start of every ``advance``.
 """
-from collections import namedtuple
-
 import math
+from collections import namedtuple
 
 import numpy as np
 
+from ._linked_lists import link, unlink
 from .physics import INF, jit, jit_inline
 
 #: Arrays of the calendar: heap slots (``hkey``, ``heap``) and each grain's slot ``hpos``;
@@ -105,6 +105,12 @@ def _heap_remove(Q, g):
             _sift_down(Q, k, last, t)
 
 
+@jit_inline
+def _key(keys_t, keys_cr, g):
+    """Grain g's key: the earlier of its main event and its next cell crossing [s]."""
+    return min(keys_t[g], keys_cr[g])
+
+
 # -- bucket lists -----------------------------------------------------------------------------------
 @jit_inline
 def _bucket(Q, t):
@@ -114,12 +120,7 @@ def _bucket(Q, t):
 
 @jit_inline
 def _list_insert(Q, g, b):
-    h = Q.bhead[b]
-    Q.bnext[g] = h
-    Q.bprev[g] = -1
-    if h >= 0:
-        Q.bprev[h] = g
-    Q.bhead[b] = g
+    link(Q.bhead, Q.bnext, Q.bprev, g, b)
     Q.where[g] = b
     Q.istate[Q_FAR if b == Q.bhead.shape[0] - 1 else Q_LISTED] += 1
 
@@ -127,12 +128,7 @@ def _list_insert(Q, g, b):
 @jit_inline
 def _list_remove(Q, g):
     b = Q.where[g]
-    if Q.bprev[g] >= 0:
-        Q.bnext[Q.bprev[g]] = Q.bnext[g]
-    else:
-        Q.bhead[b] = Q.bnext[g]
-    if Q.bnext[g] >= 0:
-        Q.bprev[Q.bnext[g]] = Q.bprev[g]
+    unlink(Q.bhead, Q.bnext, Q.bprev, g, b)
     Q.istate[Q_FAR if b == Q.bhead.shape[0] - 1 else Q_LISTED] -= 1
 
 
@@ -157,14 +153,16 @@ def _reinsert_list(Q, b, keys_t, keys_cr):
     while g >= 0:
         nxt = Q.bnext[g]
         Q.istate[Q_FAR if b == Q.bhead.shape[0] - 1 else Q_LISTED] -= 1
-        _insert(Q, g, min(keys_t[g], keys_cr[g]))
+        _insert(Q, g, _key(keys_t, keys_cr, g))
         g = nxt
 
 
 # -- the scheduler's interface -----------------------------------------------------------------------
 @jit_inline
-def reschedule(Q, g, key):
-    """Grain g's key changed to ``key`` [s] (never earlier than the clock)."""
+def reschedule(Q, g, keys_t, keys_cr):
+    """Grain g's events changed: its key is now min(keys_t[g], keys_cr[g]) [s], never
+    earlier than the clock."""
+    key = _key(keys_t, keys_cr, g)
     if Q.where[g] == IN_HEAP:
         if _bucket(Q, key) <= Q.istate[Q_CURRENT]:
             k = Q.hpos[g]
@@ -188,7 +186,7 @@ def top(Q, keys_t, keys_cr):
             # only far keys left (if any): jump the calendar to the earliest of them
             g, first = Q.bhead[nb], INF
             while g >= 0:
-                first = min(first, keys_t[g], keys_cr[g])
+                first = min(first, _key(keys_t, keys_cr, g))
                 g = Q.bnext[g]
             if first == INF:
                 return -1, INF
@@ -213,7 +211,7 @@ def rebuild(Q, keys_t, keys_cr):
     n = keys_t.shape[0]
     first, total, finite = INF, 0.0, 0
     for g in range(n):
-        key = min(keys_t[g], keys_cr[g])
+        key = _key(keys_t, keys_cr, g)
         if key < INF:
             first = min(first, key)
             total += key
@@ -226,4 +224,4 @@ def rebuild(Q, keys_t, keys_cr):
     Q.istate[:] = 0
     Q.istate[Q_CURRENT] = _bucket(Q, first) if finite > 0 else 0
     for g in range(n):
-        _insert(Q, g, min(keys_t[g], keys_cr[g]))
+        _insert(Q, g, _key(keys_t, keys_cr, g))

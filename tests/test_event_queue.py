@@ -41,11 +41,11 @@ def test_top_is_always_the_earliest_key(n):
             t[g], cr[g] = now + 1e3 * rng.random(), np.inf
         else:
             t[g], cr[g] = now + rng.exponential(1.0), np.inf
-        q.reschedule(Q, g, min(t[g], cr[g]))
+        q.reschedule(Q, g, t, cr)
         # another grain's event changes too (a collision partner): any slot, any new key
         h = int(rng.integers(n))
         t[h] = now + (0.0 if rng.random() < 0.1 else rng.exponential(1.0))
-        q.reschedule(Q, h, min(t[h], cr[h]))
+        q.reschedule(Q, h, t, cr)
         if step % 500 == 499:                      # the width is retuned between advances
             q.rebuild(Q, t, cr)
         size, listed, far = (Q.istate[q.Q_HEAP_SIZE], Q.istate[q.Q_LISTED],

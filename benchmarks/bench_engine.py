@@ -19,6 +19,9 @@ import time
 import numpy as np
 
 import edmd
+from edmd import _event_kernel as k
+from edmd import _event_queue as q
+from edmd.physics import jit
 
 TARGET_COLLISIONS_PER_S = 600_000       # issue 2: periodic elastic gas, N = 4000, phi = 0.1
 TARGET_PAPER_RUN_S = 180.0              # issue 2: N = 4200 x 1200 periods
@@ -89,30 +92,28 @@ def memory_box(n):
     return after / 1e6, (after - before) / 1e6
 
 
+@jit
+def _queue_loop(Q, t, cr, reps):
+    """Pop the earliest grain and give it a new key up to one window later, ``reps`` times."""
+    Q, t, cr = k._unowned_queue(Q), k._unowned_f(t), k._unowned_f(cr)
+    x = 12345
+    for _ in range(reps):
+        g, key = q.top(Q, t, cr)
+        x = (x * 6364136223846793005 + 1442695040888963407) & 0x7FFFFFFFFFFFFFFF
+        t[g] = key + (x >> 11) * (1.0 / 4503599627370496.0)
+        q.reschedule(Q, g, t, cr)
+    return x
+
+
 def queue_ns_per_event(n, reps=2_000_000):
     """ns per pop + reschedule of the event calendar alone, keys uniform over one window."""
-    from edmd import _event_kernel as k
-    from edmd import _event_queue as q
-    from edmd.physics import jit
-
-    @jit
-    def loop(Q, t, cr, reps):
-        Q, t, cr = k._unowned_queue(Q), k._unowned_f(t), k._unowned_f(cr)
-        x = 12345
-        for _ in range(reps):
-            g, key = q.top(Q, t, cr)
-            x = (x * 6364136223846793005 + 1442695040888963407) & 0x7FFFFFFFFFFFFFFF
-            t[g] = key + (x >> 11) * (1.0 / 4503599627370496.0)
-            q.reschedule(Q, g, t[g])
-        return x
-
     rng = np.random.default_rng(0)
     t, cr = rng.random(n), np.full(n, np.inf)
     Q = q.new_queue(n)
     q.rebuild(Q, t, cr)
-    loop(Q, t, cr, 10)
+    _queue_loop(Q, t, cr, 10)
     c0 = time.process_time()
-    loop(Q, t, cr, reps)
+    _queue_loop(Q, t, cr, reps)
     return (time.process_time() - c0) / reps * 1e9
 
 

@@ -38,6 +38,10 @@ class Engine:
         """Cumulative counts since the engine was built."""
         return self._count_names(self.counters)
 
+    def metadata(self) -> dict:
+        """The engine's derived parameters as plain values (SI units); none by default."""
+        return {}
+
 
 class LazyEngine(Engine):
     """An event-driven engine: each grain's position is stored at its own update time."""

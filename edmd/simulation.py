@@ -252,7 +252,7 @@ class Simulation:
                 **{f"grains.{k}": v for k, v in dataclasses.asdict(self.grains).items()},
                 "engine": self.engine.name, "seed": self.seed if isinstance(self.seed, int) else None,
                 "period": self.container.period, "tc": self.grains.tc_for(self.container.impact_speed),
-                **(self.engine.metadata() if hasattr(self.engine, "metadata") else {})}
+                **self.engine.metadata()}
 
     # -- running ---------------------------------------------------------------------------------
     def _sample_times(self, n_periods, duration):

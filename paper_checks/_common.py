@@ -212,6 +212,16 @@ def regime(shares) -> str:
     return "three traps"
 
 
+def save_shares_figure(ctx: Context, fig, ax, name: str, title: str, **title_kw) -> None:
+    """Label an n_i / N against N plot, add its legend and save it as ``name``."""
+    ax.set_xlabel("N")
+    ax.set_ylabel("n_i / N")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize="small")
+    ax.set_title(title, **title_kw)
+    ctx.save(fig, name)
+
+
 def final_shares(run, last: int = 50) -> np.ndarray:
     """Compartment shares averaged over the last ``last`` periods of a run."""
     f = np.asarray(run["fillings"], dtype=float)

@@ -14,7 +14,7 @@ from collections import Counter
 import numpy as np
 
 from ._common import (PAPER_CELL, Check, Context, final_shares, paper_sweep, regime, run_tasks,
-                      verdict, within)
+                      save_shares_figure, verdict, within)
 
 PAPER = {"N_c": 808, "N_2": 3000, "N_4": 6000}
 # tolerances, grains: the grid brackets each point to half a grid step (200 near N_c, 400 near
@@ -119,10 +119,5 @@ def run(ctx: Context) -> list[Check]:
                                    " ".join(str(n) for n in EPS_LOW_GRID)))
     for key, v in PAPER.items():
         ax.axvline(v, color="grey", ls="--", lw=0.8)
-    ax.set_xlabel("N")
-    ax.set_ylabel("n_i / N")
-    ax.set_ylim(0, 1)
-    ax.legend(fontsize="small")
-    ax.set_title(f"MD final states ({ctx.mode} mode)")
-    ctx.save(fig, "fig5_md_diagram")
+    save_shares_figure(ctx, fig, ax, "fig5_md_diagram", f"MD final states ({ctx.mode} mode)")
     return rows

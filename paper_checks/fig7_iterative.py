@@ -11,7 +11,8 @@ from collections import Counter
 
 import numpy as np
 
-from ._common import Check, Context, model_inputs, paper_sweep, regime, verdict
+from ._common import (Check, Context, model_inputs, paper_sweep, regime, save_shares_figure,
+                      verdict)
 
 N_STEPS = 1200
 N_REAL = 10
@@ -68,10 +69,5 @@ def run(ctx: Context) -> list[Check]:
                           f">= {REQUIRED_AGREEMENT}", verdict(share >= REQUIRED_AGREEMENT),
                           note="; ".join(f"{n}: MD {major[n]} / IT {itmd[n][0]}" for n in md_grid)))
         plot_md(ax, runs, label="MD")
-    ax.set_xlabel("N")
-    ax.set_ylabel("n_i / N")
-    ax.set_ylim(0, 1)
-    ax.legend(fontsize="small")
-    ax.set_title(f"iterative model ({source})", fontsize="small")
-    ctx.save(fig, "fig7_iterative")
+    save_shares_figure(ctx, fig, ax, "fig7_iterative", f"iterative model ({source})", fontsize="small")
     return rows

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import DIAGONAL_PAIRS, Check, Context, regime, verdict
+from ._common import DIAGONAL_PAIRS, Check, Context, regime, save_shares_figure, verdict
 
 N_STEPS = 12000
 LANDED = 0.05   # of N: the noise spreads n_i by ~sqrt(F/|lambda|), tens of grains, < 1 % of N
@@ -76,10 +76,5 @@ def run(ctx: Context) -> list[Check]:
     rows.append(Check("fig9_convergence", "two-trap finals in diagonal / side pairs",
                       (pairs["diagonal"], pairs["side"]), "diagonal preferred", "info", "INFO",
                       note="initial conditions include both pair kinds"))
-    ax.set_xlabel("N")
-    ax.set_ylabel("n_i / N")
-    ax.set_ylim(0, 1)
-    ax.legend(fontsize="small")
-    ax.set_title(f"iterative model after {N_STEPS} steps vs theory", fontsize="small")
-    ctx.save(fig, "fig9_convergence")
+    save_shares_figure(ctx, fig, ax, "fig9_convergence", f"iterative model after {N_STEPS} steps vs theory", fontsize="small")
     return rows

@@ -13,7 +13,6 @@ import pytest
 
 import edmd
 from edmd import physics as ph
-from edmd._event_kernel import P_TC
 from edmd.soft_engine import SoftEngine
 
 CELL = edmd.SpaceGrainsCell()
@@ -113,7 +112,8 @@ def driven_observables(engine, seed, grains, engine_options=None):
     compartment flux (grains that changed compartment per grain per period).
     """
     if engine == "event":
-        engine_options = {**(engine_options or {}), "log_size": 200 * grains.n_grains * (
+        # about 3 logged events per grain and period; the assertion below guards the size
+        engine_options = {**(engine_options or {}), "log_size": 20 * grains.n_grains * (
             WARMUP + MEASURE)}
     sim = edmd.Simulation(CELL, grains, seed=seed, engine=engine, engine_options=engine_options)
     sim.run(WARMUP)
@@ -133,7 +133,7 @@ def driven_observables(engine, seed, grains, engine_options=None):
         if engine == "event":
             log = sim.engine.logged_events
             assert len(log) < sim.engine.event_log.shape[0], "event log too short"
-            contacts = piston_contacts(log, t0, sim.time, sim.engine.params[P_TC])
+            contacts = piston_contacts(log, t0, sim.time, sim.engine.metadata()["event.tc"])
         else:
             contacts = run.stats["piston_collisions"]
         out["T"].append(np.mean(temps))

@@ -25,7 +25,7 @@ from ._linked_lists import link, unlink
 from .physics import jit, jit_inline
 
 GrainArrays = namedtuple("GrainArrays", "pos vel omega t_upd t_last count pfrom")
-CellArrays = namedtuple("CellArrays", "gcell head nxt prv ncell size origin")
+CellArrays = namedtuple("CellArrays", "gcell head nxt prv ncell size origin firsts")
 EventArrays = namedtuple("EventArrays", "t kind code pc cr_t cr_code")
 
 # indices of the float parameter array
@@ -75,7 +75,7 @@ def _unowned_state(S, C, E):
                     _unowned_f(S.pfrom))
     C = CellArrays(_unowned_i(C.gcell), _unowned_i(C.head), _unowned_i(C.nxt),
                    _unowned_i(C.prv), _unowned_i(C.ncell), _unowned_f(C.size),
-                   _unowned_f(C.origin))
+                   _unowned_f(C.origin), _unowned_i(C.firsts))
     E = EventArrays(_unowned_f(E.t), _unowned_i(E.kind), _unowned_i(E.code), _unowned_i(E.pc),
                     _unowned_f(E.cr_t), _unowned_i(E.cr_code))
     return S, C, E
@@ -163,6 +163,9 @@ def _scan_pairs(S, C, E, g, t_now, geom, sigma, periodic, x0, x1, y0, y1, z0, z1
     b0, b1, b2 = C.gcell[g, 0], C.gcell[g, 1], C.gcell[g, 2]
     if periodic:
         b0, b1, b2 = b0 % n0, b1 % n1, b2 % n2
+    # gather the first grain of every cell before walking the lists: the loads of the heads
+    # then overlap instead of waiting one by one behind the branch on an empty cell
+    firsts, m = C.firsts, 0
     for oz in range(z0, z1 + 1):
         cz = _wrap(b2 + oz, n2, periodic)
         if cz < 0:
@@ -176,15 +179,18 @@ def _scan_pairs(S, C, E, g, t_now, geom, sigma, periodic, x0, x1, y0, y1, z0, z1
                 cx = _wrap(b0 + ox, n0, periodic)
                 if cx < 0:
                     continue
-                k = C.head[row + cx]
-                while k >= 0:
-                    if k != g:
-                        t = ph.pair_contact_time_scalar(
-                            xi, yi, zi, ui, vi, wi, ti, pos[k, 0], pos[k, 1], pos[k, 2],
-                            vel[k, 0], vel[k, 1], vel[k, 2], t_upd[k], box, inv_box, sigma, t_now)
-                        if t < best:
-                            best, partner = t, k
-                    k = nxt[k]
+                firsts[m] = C.head[row + cx]
+                m += 1
+    for i in range(m):
+        k = firsts[i]
+        while k >= 0:
+            if k != g:
+                t = ph.pair_contact_time_scalar(
+                    xi, yi, zi, ui, vi, wi, ti, pos[k, 0], pos[k, 1], pos[k, 2],
+                    vel[k, 0], vel[k, 1], vel[k, 2], t_upd[k], box, inv_box, sigma, t_now)
+                if t < best:
+                    best, partner = t, k
+            k = nxt[k]
     if partner >= 0:
         E.t[g] = best
         E.kind[g] = ph.EV_PAIR

@@ -105,7 +105,8 @@ class EventEngine(LazyEngine):
             if np.any(ext / ncell < sigma):
                 raise ValueError(f"length={g[ph.G_LX]!r} must be >= five grain diameters")
         return k.CellArrays(np.empty((n, 3), np.int64), np.empty(int(np.prod(ncell)), np.int64),
-                            np.empty(n, np.int64), np.empty(n, np.int64), ncell, ext / ncell, lo)
+                            np.empty(n, np.int64), np.empty(n, np.int64), ncell, ext / ncell, lo,
+                            np.empty(27, np.int64))
 
     def advance(self, t_end: float) -> None:
         """Process every event up to ``t_end`` [s] and stop the clock there."""

@@ -2,11 +2,12 @@
 
 Each grain holds two pending events: its earliest *main* event (pair, wall, edge, piston or
 re-prediction "horizon") and its next cell crossing; its key in the event calendar
-(:mod:`edmd._event_queue`, a calendar queue) is the earlier of the two. A popped pair event whose partner has
-collided since the prediction (collision counters) is stale and only triggers a re-prediction.
-Cell lists (doubly linked head/next/prev arrays) cover the largest extent of the container,
-so that piston motion never moves a cell boundary; after a crossing only the nine cells that
-entered the neighbourhood are scanned. Grain states are lazy (position at the grain's own
+(:mod:`edmd._event_queue`, a calendar queue) is the earlier of the two. A popped pair event
+whose partner has collided since the prediction (collision counters) is stale and only
+triggers a re-prediction. Cell lists (doubly linked head/next/prev arrays) cover the largest
+extent of the container, so that piston motion never moves a cell boundary; after a crossing
+only the nine cells that entered the neighbourhood are scanned (``C.firsts``, 27 slots, holds
+the first grain of each scanned cell). Grain states are lazy (position at the grain's own
 update time). All the physics comes from :mod:`edmd.physics`.
 
 State is passed as named tuples of arrays: ``S`` (grains), ``C`` (cells), ``E`` (events) and

@@ -7,6 +7,7 @@ import numpy as np
 
 from . import _event_kernel as k
 from ._event_queue import new_queue
+from ._huge_pages import on_huge_pages
 from . import physics as ph
 from .engine import LazyEngine
 
@@ -91,7 +92,8 @@ class EventEngine(LazyEngine):
         k.build_cells(self.S, self.C, self.periodic)
         self.E = k.EventArrays(np.empty(n), np.empty(n, np.int64), np.empty(n, np.int64),
                                np.empty(n, np.int64), np.empty(n), np.empty(n, np.int64))
-        self.Q = new_queue(n)
+        self.S, self.C, self.E, self.Q = on_huge_pages(self.S, self.C, self.E, new_queue(n))
+        self.pos, self.vel, self.omega, self.t_upd, self.t_last, self.count, self.pfrom = self.S
         k.predict_all(self.S, self.C, self.E, self.time, self.geom, self.params, self.periodic)
 
     def _make_cells(self) -> k.CellArrays:

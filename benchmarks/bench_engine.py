@@ -3,6 +3,7 @@
     python benchmarks/bench_engine.py            # everything (about 20 min)
     python benchmarks/bench_engine.py --quick    # small sizes only (about 2 min)
     python benchmarks/bench_engine.py --paper    # the paper's run: N = 4200, 1200 periods
+    python benchmarks/bench_engine.py --large    # the box at N = 256000 and 1e6 (about 8 min)
 
 CPU seconds (``time.process_time``) are reported beside wall seconds: on a shared machine
 they are the fairer measure of the engine itself. The first call of each kernel (numba
@@ -121,6 +122,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes only")
     ap.add_argument("--paper", action="store_true", help="only the paper's full run")
+    ap.add_argument("--large", action="store_true",
+                    help="only the periodic gas at N = 256000 and 1e6 (one segment each)")
     args = ap.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, {platform.system()}, "
           f"python {platform.python_version()}, numpy {np.__version__}")
@@ -128,6 +131,13 @@ def main():
     edmd.Simulation(box_for(200, 0.1), edmd.Grains(n_grains=200), seed=0).run(duration=1e-4)
     edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains(n_grains=50), seed=0).run(n_periods=1)
 
+    if args.large:
+        print("\nperiodic elastic gas, phi = 0.1, one segment of 20 collisions per grain")
+        for n in (256_000, 1_000_000):
+            st, best, _, _ = bench_box(n, 0.1, repeats=1)
+            print(f"{n:>8} coll/s {best:.3g} (cpu), {st['events'] / st['collisions']:.2f} "
+                  "events/coll", flush=True)
+        return
     if not args.paper:
         print("\nperiodic elastic gas (3 segments of 20 collisions per grain: best and median)")
         print(f"{'N':>7} {'phi':>5} {'coll/s best':>12} {'median (cpu)':>13} "

@@ -20,6 +20,10 @@ def _block(nbytes: int):
         return bytearray(nbytes)
 
 
+def _padded(nbytes: int) -> int:
+    return -(-nbytes // _ALIGN) * _ALIGN
+
+
 def on_huge_pages(*groups):
     """The named tuples of arrays ``groups`` with every array copied into one shared block.
 
@@ -27,11 +31,9 @@ def on_huge_pages(*groups):
     reads of a few tens of MB of per-grain arrays then stop missing the TLB of 4 KiB pages
     (7-17 % more events/s at N = 64000; nothing changes below a few MB). Fields that are
     not arrays are kept as they are."""
-    arrays = [a for grp in groups for a in grp if isinstance(a, np.ndarray)]
-    sizes = [-(-a.nbytes // _ALIGN) * _ALIGN for a in arrays]
-    total = sum(sizes) + HUGE_PAGE
-    raw = np.frombuffer(_block(-(-total // HUGE_PAGE) * HUGE_PAGE), np.uint8)
-    offset = -raw.ctypes.data % HUGE_PAGE if sum(sizes) >= HUGE_PAGE else -raw.ctypes.data % _ALIGN
+    used = sum(_padded(a.nbytes) for grp in groups for a in grp if isinstance(a, np.ndarray))
+    raw = np.frombuffer(_block(-(-(used + HUGE_PAGE) // HUGE_PAGE) * HUGE_PAGE), np.uint8)
+    offset = -raw.ctypes.data % (HUGE_PAGE if used >= HUGE_PAGE else _ALIGN)
     out = []
     for grp in groups:
         fields = []
@@ -39,7 +41,7 @@ def on_huge_pages(*groups):
             if isinstance(a, np.ndarray):
                 view = raw[offset: offset + a.nbytes].view(a.dtype).reshape(a.shape)
                 view[...] = a
-                offset += -(-a.nbytes // _ALIGN) * _ALIGN
+                offset += _padded(a.nbytes)
                 a = view
             fields.append(a)
         out.append(type(grp)(*fields))

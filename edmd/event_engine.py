@@ -69,7 +69,8 @@ class EventEngine(LazyEngine):
         self.container, self.grains = container, grains
         self.geom = container.kernel_array()
         self.params = kernel_params(grains, container, stall_events)
-        # C-contiguous copies: the kernel works on raw views of these arrays
+        # C-contiguous copies, moved below into one huge-page block: the kernel works on raw
+        # views of them
         self.pos = np.array(positions, dtype=np.float64, order="C").reshape(n, 3)
         self.vel = np.array(velocities, dtype=np.float64, order="C").reshape(n, 3)
         self.omega = (np.zeros((n, 3)) if angular_velocities is None

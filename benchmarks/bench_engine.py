@@ -5,6 +5,8 @@
     python benchmarks/bench_engine.py --paper    # the paper's run: N = 4200, 1200 periods
     python benchmarks/bench_engine.py --large    # the box at N = 256000 and 1e6 (about 8 min)
     python benchmarks/bench_engine.py --flat     # rate against N, alternating (about 2 min)
+    python benchmarks/bench_engine.py --against "./md {n} {phi} {collisions}" --sizes 4000,62500
+                                                 # another code, alternating with this one
 
 CPU seconds (``time.process_time``) are reported beside wall seconds: on a shared machine
 they are the fairer measure of the engine itself. The first call of each kernel (numba
@@ -15,7 +17,10 @@ from __future__ import annotations
 import argparse
 import math
 import platform
+import re
 import resource
+import shlex
+import subprocess
 import time
 from collections import namedtuple
 
@@ -68,6 +73,12 @@ def equilibrated_box(n, phi):
     return sim, omega
 
 
+def duration_for(n, omega, collisions):
+    """Time [s] in which n grains colliding omega times per second each make ``collisions``
+    pair collisions."""
+    return 2 * collisions / (n * omega)
+
+
 def bench_box(n, phi, collisions_per_grain=20, repeats=3):
     """Collision rates of ``repeats`` consecutive segments of an equilibrated elastic gas.
 
@@ -102,7 +113,7 @@ def memory_box(n):
     return after / 1e6, (after - before) / 1e6
 
 
-def flatness(sizes=(4000, 16000, 64000), phi=0.1, rounds=10, collisions=80_000):
+def flatness(sizes=(4000, 16000, 64000), phi=0.1, rounds=10, collisions=40_000):
     """CPU seconds per event at several N in one process, in alternating segments of
     ``collisions`` collisions each, so that the host's drift hits every N alike.
 
@@ -112,12 +123,53 @@ def flatness(sizes=(4000, 16000, 64000), phi=0.1, rounds=10, collisions=80_000):
     per_event = np.empty((rounds, len(sizes)))
     for r in range(rounds):
         for i, (sim, omega) in enumerate(boxes):
-            run, _, cpu = timed(sim, duration=collisions / sizes[i] / omega)
+            run, _, cpu = timed(sim, duration=duration_for(sizes[i], omega, collisions))
             per_event[r, i] = cpu / run.stats["events"]
     per_grain = [sum(a.nbytes for grp in (e.S, e.C, e.E, e.Q) for a in grp
                      if isinstance(a, np.ndarray)) / n
                  for n, e in zip(sizes, (sim.engine for sim, _ in boxes))]
     return per_event, per_grain
+
+
+def other_code_rate(command, n, phi, collisions):
+    """Collisions/s that another code reports for ``command`` (a format string of n, phi and
+    collisions) on its last line holding ``collisions_per_s <number>``."""
+    argv = shlex.split(command.format(n=n, phi=phi, collisions=collisions))
+    out = subprocess.run(argv, capture_output=True, text=True, check=True).stdout
+    found = re.findall(r"collisions_per_s\s+([0-9.eE+-]+)", out)
+    if not found:
+        raise ValueError(f"--against: {argv[0]} printed no 'collisions_per_s <number>' for "
+                         f"n = {n}, phi = {phi}; its output ends: {out[-300:]!r}")
+    return float(found[-1])
+
+
+def against(command, sizes=(4000, 16384, 62500), phi=0.1, rounds=6, collisions=2_000_000):
+    """Collisions/s of another code (see :func:`other_code_rate`) and of this one (an
+    equilibrated elastic gas, CPU seconds), alternating at each N, ``rounds`` times.
+
+    Returns two (rounds, len(sizes)) arrays: the other code's rates and ours."""
+    boxes = [equilibrated_box(n, phi) for n in sizes]
+    theirs, ours = np.empty((rounds, len(sizes))), np.empty((rounds, len(sizes)))
+    for r in range(rounds):
+        for i, (n, (sim, omega)) in enumerate(zip(sizes, boxes)):
+            theirs[r, i] = other_code_rate(command, n, phi, collisions)
+            run, _, cpu = timed(sim, duration=duration_for(n, omega, collisions))
+            ours[r, i] = run.stats["collisions"] / cpu
+    return theirs, ours
+
+
+def print_against(command, sizes, phi, rounds=6, collisions=2_000_000):
+    theirs, ours = against(command, sizes, phi, rounds, collisions)
+    t, o = np.median(theirs, axis=0), np.median(ours, axis=0)
+    ratio = ours / theirs
+    print(f"\nagainst {command!r}: phi = {phi}, {rounds} rounds alternating at each N, "
+          f"{collisions:.0e} collisions each (collisions/s, medians)")
+    print(f"{'N':>7} {'other':>9} {'edmd':>9} {'edmd/other':>11} {'range':>11} "
+          f"{'other/other(N0)':>16} {'edmd/edmd(N0)':>14}")
+    for i, n in enumerate(sizes):
+        print(f"{n:>7} {t[i]:>9.3g} {o[i]:>9.3g} {np.median(ratio[:, i]):>11.2f} "
+              f"{ratio[:, i].min():>5.2f}-{ratio[:, i].max():<5.2f} {t[i] / t[0]:>16.2f} "
+              f"{o[i] / o[0]:>14.2f}", flush=True)
 
 
 Lines = namedtuple("Lines", "next")
@@ -181,7 +233,7 @@ def print_flatness(sizes=(4000, 16000, 64000)):
     rel = per_event[:, :1] / per_event                   # rate relative to the first N
     t = np.median(per_event, axis=0)
     load = [load_latency_ns(int(n * b)) for n, b in zip(sizes, per_grain)]
-    print("\nrate against N (phi = 0.1, alternating segments of 80 000 collisions, 10 rounds; "
+    print("\nrate against N (phi = 0.1, alternating segments of 40 000 collisions, 10 rounds; "
           "issue: nearly flat, cost per event O(log N) or better)")
     print(f"{'N':>7} {'rate/rate(4000)':>16} {'quartiles':>11} {'O(log N)':>9} {'ns/event':>9} "
           f"{'bytes/grain':>12} {'working set':>12} {'random load':>12} {'extra/load':>11}")
@@ -207,13 +259,27 @@ def main():
                     help="only the periodic gas at N = 256000 and 1e6 (one segment each)")
     ap.add_argument("--flat", action="store_true",
                     help="only the rate against N in alternating segments (about 2 min)")
+    ap.add_argument("--against", metavar="COMMAND",
+                    help="only a side-by-side run with another code: COMMAND, a format string "
+                    "of {n}, {phi} and {collisions}, must print 'collisions_per_s <number>'")
+    ap.add_argument("--sizes", default="4000,16384,62500",
+                    help="grain numbers for --against, comma-separated (default %(default)s)")
+    ap.add_argument("--phi", type=float, default=0.1, help="packing fraction for --against")
+    ap.add_argument("--rounds", type=int, default=6, help="rounds for --against")
     args = ap.parse_args()
+    sizes = [int(v) for v in args.sizes.split(",")]
+    if args.against and not (all(n >= 2 for n in sizes) and 0 < args.phi < 0.5
+                             and args.rounds >= 1):
+        ap.error("--sizes must be grain numbers >= 2, --phi in (0, 0.5), --rounds >= 1")
     print(f"machine: {platform.processor() or platform.machine()}, {platform.system()}, "
           f"python {platform.python_version()}, numpy {np.__version__}")
     # warm-up: compile or load every kernel
     edmd.Simulation(box_for(200, 0.1), edmd.Grains(n_grains=200), seed=0).run(duration=1e-4)
     edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains(n_grains=50), seed=0).run(n_periods=1)
 
+    if args.against:
+        print_against(args.against, sizes, args.phi, args.rounds)
+        return
     if args.flat or not (args.quick or args.paper or args.large):
         print_flatness()
         if args.flat:

@@ -251,6 +251,16 @@ def print_flatness(sizes=(4000, 16000, 64000)):
           "cells, the grains listed there).")
 
 
+def _grain_numbers(text):
+    try:
+        sizes = [int(v) for v in text.split(",")]
+    except ValueError:
+        sizes = []
+    if not sizes or min(sizes) < 2:
+        raise argparse.ArgumentTypeError(f"{text!r}: comma-separated grain numbers, each >= 2")
+    return sizes
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes only")
@@ -262,15 +272,13 @@ def main():
     ap.add_argument("--against", metavar="COMMAND",
                     help="only a side-by-side run with another code: COMMAND, a format string "
                     "of {n}, {phi} and {collisions}, must print 'collisions_per_s <number>'")
-    ap.add_argument("--sizes", default="4000,16384,62500",
+    ap.add_argument("--sizes", default="4000,16384,62500", type=_grain_numbers,
                     help="grain numbers for --against, comma-separated (default %(default)s)")
     ap.add_argument("--phi", type=float, default=0.1, help="packing fraction for --against")
     ap.add_argument("--rounds", type=int, default=6, help="rounds for --against")
     args = ap.parse_args()
-    sizes = [int(v) for v in args.sizes.split(",")]
-    if args.against and not (all(n >= 2 for n in sizes) and 0 < args.phi < 0.5
-                             and args.rounds >= 1):
-        ap.error("--sizes must be grain numbers >= 2, --phi in (0, 0.5), --rounds >= 1")
+    if args.against and not (0 < args.phi < 0.5 and args.rounds >= 1):
+        ap.error(f"--phi={args.phi} must be in (0, 0.5), --rounds={args.rounds} at least 1")
     print(f"machine: {platform.processor() or platform.machine()}, {platform.system()}, "
           f"python {platform.python_version()}, numpy {np.__version__}")
     # warm-up: compile or load every kernel
@@ -278,7 +286,7 @@ def main():
     edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains(n_grains=50), seed=0).run(n_periods=1)
 
     if args.against:
-        print_against(args.against, sizes, args.phi, args.rounds)
+        print_against(args.against, args.sizes, args.phi, args.rounds)
         return
     if args.flat or not (args.quick or args.paper or args.large):
         print_flatness()

@@ -7,8 +7,13 @@ and D = sup |F_n(u) - u| is the one-sample KS statistic.
 
 The textbook critical value 1.36 / sqrt(n) (5 %) rejects even a driven gas in this cell (at
 phase 0 both pistons move inward at full speed and push dense layers ahead of them), so the
-raw D is used with a threshold placed between the gas (D about 0.12-0.15) and a cluster
-(D about 0.6): :data:`DEFAULT_THRESHOLD` = 0.3, close to their geometric mean.
+raw D is used with a threshold, :data:`DEFAULT_THRESHOLD` = 0.2, between the driven gas of
+smooth spheres (D = 0.09-0.15, up to 0.175 at eps = 0.8 and a few hundred grains) and the two
+kinds of cluster: a slab bouncing between the pistons (D = 0.5-0.8) and a cluster resting in
+the middle of the gap, which rough grains form (D = 0.24-0.35); with friction the gas turns
+into the resting cluster continuously and 0.2 is the middle of that crossover. Measured over
+eps = 0.8-0.95, mu = 0-0.5 in one compartment (``paper_checks/onset.py`` gives the numbers;
+the former 0.3 lay inside the resting cluster's range and missed it).
 
 A one-compartment cluster can be a dense slab bouncing between the pistons with period 2T
 rather than a cluster resting in the middle; the mean |<z>| at phase 0 (the centre of mass of
@@ -32,8 +37,9 @@ import numpy as np
 
 __all__ = ["DEFAULT_THRESHOLD", "KSClustering", "ks_uniform_statistic", "mean_abs_height", "reduced_heights"]
 
-#: Threshold on the raw KS statistic D between a driven gas (0.12-0.15) and a cluster (~0.6).
-DEFAULT_THRESHOLD = 0.3
+#: Threshold on the raw KS statistic D between a driven gas (0.09-0.175) and a cluster
+#: (resting: 0.24-0.35, bouncing slab: 0.5-0.8); see the module docstring.
+DEFAULT_THRESHOLD = 0.2
 
 
 def ks_uniform_statistic(u) -> float:

@@ -243,12 +243,12 @@ def cmd_flux(a) -> int:
 
 
 def _flux_from_args(a):
-    if a.flux not in (None, "paper"):
-        from .safe_expr import parse_flux
-        expr, n = parse_flux(a.flux)
-        import reduced
-        return reduced.SympyFlux(expr, n)
     import reduced
+    from reduced.expression import check_finite, parse_flux
+    if a.flux not in (None, "paper"):
+        flux = reduced.SympyFlux(*parse_flux(a.flux, name="--flux"))
+        check_finite(flux, a.n_range, label=f"--flux={a.flux!r}")
+        return flux
     if a.fit:
         values = json.loads(Path(a.fit).read_text())
         if not isinstance(values, dict) or values.get("kind") != "paper":
@@ -260,14 +260,38 @@ def _flux_from_args(a):
     return reduced.example_paper_flux()
 
 
+def _flux_matrix(a):
+    """C of the diagram command: the paper's Eq. (10) for 2 x 2 unless shares are given."""
+    import reduced
+    for name in ("side", "diagonal"):
+        v = getattr(a, name)
+        if v is not None and not 0.0 <= v <= 1.0:
+            raise UserError(f"--{name}={v:g} is out of range: a flux share lies in [0, 1]")
+    side, diagonal = a.side, a.diagonal
+    if tuple(a.compartments) == (2, 2):
+        # a grain leaving one of four compartments goes to one of two side neighbours or to
+        # the diagonal one: 2 side + diagonal = 1, so one share fixes the other
+        if side is None and diagonal is None:
+            return reduced.paper_flux_matrix()
+        if side is None:
+            side = (1.0 - diagonal) / 2.0
+        elif diagonal is None:
+            if side > 0.5:
+                raise UserError(f"--side={side:g} is out of range: in the 2 x 2 cell two side "
+                                "shares and the diagonal one sum to 1, so --side <= 0.5")
+            diagonal = 1.0 - 2.0 * side
+        elif abs(2.0 * side + diagonal - 1.0) > 1e-9:
+            raise UserError(f"--side={side:g} and --diagonal={diagonal:g} do not fit the 2 x 2 "
+                            "cell: 2 x side + diagonal must be 1 (give one of them)")
+    side = 0.46 if side is None else side
+    diagonal = 0.08 if diagonal is None else diagonal
+    return reduced.lattice_flux_matrix(tuple(a.compartments), side=side, diagonal=diagonal)
+
+
 def cmd_diagram(a) -> int:
     flux = _flux_from_args(a)
     import reduced
-    k, m = a.compartments
-    C = reduced.paper_flux_matrix() if (k, m) == (2, 2) and a.side is None else \
-        reduced.lattice_flux_matrix((k, m), side=0.46 if a.side is None else a.side,
-                                    diagonal=a.diagonal)
-    d = reduced.bifurcation_diagram(flux, C, n_range=a.n_range)
+    d = reduced.bifurcation_diagram(flux, _flux_matrix(a), n_range=a.n_range)
     print(repr(d))
     for p in d.special_points:
         print(f"{p.kind} at N = {p.n_total:.6g}")
@@ -373,8 +397,11 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--flux", default=None,
                      help="'paper' (default) or F as an expression in n, e.g. 'n*exp(-n/500)'")
     r.add_argument("--compartments", type=_layout, default=(2, 2))
-    r.add_argument("--side", type=float, default=None, help="flux share to a side neighbour (0.46)")
-    r.add_argument("--diagonal", type=float, default=0.08, help="flux share to a diagonal one")
+    r.add_argument("--side", type=float, default=None,
+                   help="flux share to a side neighbour, in [0, 1] (default: the paper's 0.46)")
+    r.add_argument("--diagonal", type=float, default=None,
+                   help="flux share to a diagonal neighbour, in [0, 1] (default: the paper's 0.08;"
+                        " in the 2 x 2 cell 2 side + diagonal = 1, so one fixes the other)")
     r.add_argument("--n-range", type=_float_pair, default=(1.0, 16000.0), help="lo,hi [grains]")
     r.add_argument("--out", default=None, help="diagram file (.npz)")
     r.add_argument("--plot", default=None, help="figure (.png or .pdf)")

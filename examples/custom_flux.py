@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 import sympy as sp  # noqa: E402
 
 import reduced  # noqa: E402
-from edmd.safe_expr import parse_flux  # noqa: E402
+from reduced.expression import parse_flux  # noqa: E402
 
 
 def main(argv=None):

@@ -1,9 +1,11 @@
 """Checks that regenerate the paper's results from our own engine and reduced models.
 
 Run ``python -m paper_checks NAME [--quick] [--out DIR] [--jobs J]``; NAME is one of
-:data:`CHECKS` or ``all``. See ``paper_checks/README.md``.
+:data:`CHECKS`, :data:`EXTRA_CHECKS` or ``all`` (the checks of :data:`CHECKS`). See ``paper_checks/README.md``.
 """
 CHECKS = ("criterion", "fig1_ks", "fig4_fillings", "fig5_md_diagram", "fig6_flux", "eq10_flux_matrix",
           "fig7_iterative", "fig8_theory", "fig9_convergence")
+#: Checks not in ``all``: the calibration map (hours of CPU in full mode).
+EXTRA_CHECKS = ("calibrate",)
 
-__all__ = ["CHECKS"]
+__all__ = ["CHECKS", "EXTRA_CHECKS"]

@@ -15,7 +15,7 @@ from pathlib import Path
 # plots without a display; set before pyplot is imported anywhere
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-from . import CHECKS  # noqa: E402
+from . import CHECKS, EXTRA_CHECKS  # noqa: E402
 from ._common import Check, Context, summary_markdown  # noqa: E402
 
 
@@ -40,15 +40,20 @@ def run_checks(names, ctx: Context, *, echo=print):
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m paper_checks", description=__doc__.splitlines()[0])
-    parser.add_argument("name", choices=(*CHECKS, "all"))
+    parser.add_argument("name", choices=(*CHECKS, *EXTRA_CHECKS, "all"),
+                        help="a check, or all (every check but the calibration map)")
     parser.add_argument("--quick", action="store_true", help="CI-sized runs (minutes)")
     parser.add_argument("--out", default="paper_checks_out", help="output folder (default: paper_checks_out)")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                         help="worker processes of the MD sweeps (default: 2)")
+    parser.add_argument("--cached", action="store_true",
+                        help="calibrate only: report from the runs on record, run nothing new")
     args = parser.parse_args(argv)
     if args.jobs < 1:
         parser.error(f"--jobs {args.jobs}: must be >= 1")
-    ctx = Context(out=Path(args.out), quick=args.quick, jobs=args.jobs)
+    if args.cached and args.name != "calibrate":
+        parser.error(f"--cached: only calibrate reads a partial map, not {args.name}")
+    ctx = Context(out=Path(args.out), quick=args.quick, jobs=args.jobs, cached=args.cached)
     names = CHECKS if args.name == "all" else (args.name,)
     rows, times = run_checks(names, ctx)
     text = summary_markdown(rows, times, ctx)

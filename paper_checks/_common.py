@@ -85,11 +85,14 @@ class Context:
         CI-sized runs.
     jobs : int
         Worker processes of the MD sweeps.
+    cached : bool
+        Report from the runs on record only (the calibration map).
     """
 
     out: Path
     quick: bool = False
     jobs: int = 2
+    cached: bool = False
     cache: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -232,16 +235,19 @@ def final_shares(run, last: int = 50) -> np.ndarray:
 def measured_flux(ctx: Context):
     """F fitted (Eqs. 8-9) to <X_n> of the shared sweep, and the FluxStatistics."""
     if "flux" not in ctx.cache:
-        import reduced
-        runs = paper_sweep(ctx)
-        stats = reduced.flux_statistics([r["fillings"] for r in runs],
-                                        [r["transitions"] for r in runs])
-        n, m, cnt = stats.n_values, stats.mean_outflow, stats.n_observations
-        n_b, m_b, s_b = bin_flux(n, m, cnt, width=25 if ctx.quick else 50)
-        keep = n_b > 0
-        F = reduced.fit_paper_flux(n_b[keep], m_b[keep], s_b[keep])
-        ctx.cache["flux"] = (F, stats, (n_b, m_b, s_b))
+        ctx.cache["flux"] = fit_flux(paper_sweep(ctx), width=25 if ctx.quick else 50)
     return ctx.cache["flux"]
+
+
+def fit_flux(runs, *, width: int):
+    """(F, FluxStatistics, (bin centres, means, errors)): Eqs. 8-9 fitted to <X_n> of runs
+    (dicts with ``fillings`` and ``transitions``), <X_n> pooled in bins of ``width`` fillings."""
+    import reduced
+    stats = reduced.flux_statistics([r["fillings"] for r in runs], [r["transitions"] for r in runs])
+    n_b, m_b, s_b = bin_flux(stats.n_values, stats.mean_outflow, stats.n_observations, width=width)
+    keep = n_b > 0
+    F = reduced.fit_paper_flux(n_b[keep], m_b[keep], s_b[keep])
+    return F, stats, (n_b, m_b, s_b)
 
 
 def bin_flux(n, mean, count, *, width: int):

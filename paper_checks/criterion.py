@@ -3,7 +3,7 @@
 One compartment of the paper's cell as the criterion of Eq. (4) sees it (SPEC section 4):
 Lambda = 15 mm, L = 25 mm, A = 5 mm, f = 10 Hz, no partitions, eps = 0.9. Runs over a grid of
 N, the raw KS statistic D of the heights between the pistons against the uniform law
-(edmd.analysis, threshold 0.3 between the gas's 0.12-0.15 and a cluster's ~0.6) at the four
+(edmd.analysis, threshold 0.2 between the gas's 0.09-0.175 and both kinds of cluster) at the four
 phases 0, pi/2, pi, 3 pi/2 of every period. A run is clustered when the per-period largest D,
 averaged over the last third of the run, is above the threshold. N_c is the midpoint between the largest N where no seed clustered and the next
 grid value, counted from where every larger N clustered in at least half its seeds.
@@ -16,10 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
+from edmd.analysis import DEFAULT_THRESHOLD
+
 from ._common import ONE_COMPARTMENT, Check, Context, verdict, within
 
 PAPER_NC = 808
-THRESHOLD = 0.3
+THRESHOLD = DEFAULT_THRESHOLD
 
 
 def _configs(quick: bool):

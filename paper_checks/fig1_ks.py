@@ -5,7 +5,7 @@ does not give. We use the plain (unpartitioned) cell of one compartment, 15 x 15
 A = 5 mm, f = 10 Hz, eps = 0.9, with N = 1500, well above its clustering onset (criterion:
 about 950), so that a dynamical cluster exists while driven. Positions are sampled four times a
 period (phases 0, pi/2, pi, 3pi/2); D is the raw KS statistic of the heights between the
-pistons (at rest at their mean positions once stopped) against the uniform law; threshold 0.3.
+pistons (at rest at their mean positions once stopped) against the uniform law; threshold 0.2 (edmd.analysis.DEFAULT_THRESHOLD).
 
 Phases: dynamical cluster (the largest D of each period above threshold over the last 2 s of
 driving), evaporation (first time after the stop from which D stays below the threshold for
@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from edmd.analysis import DEFAULT_THRESHOLD
+
 from ._common import ONE_COMPARTMENT, Check, Context, verdict
 
-THRESHOLD = 0.3
+THRESHOLD = DEFAULT_THRESHOLD
 N_GRAINS = 1500
 
 
@@ -84,7 +86,7 @@ def run(ctx: Context) -> list[Check]:
     m = len(ds) // 4 * 4
     ax.plot(times[3:m:4], ds[:m].reshape(-1, 4).max(axis=1), lw=1.2, color="darkred",
             label="largest D of each period")
-    ax.axhline(THRESHOLD, color="k", lw=1, label="threshold 0.3")
+    ax.axhline(THRESHOLD, color="k", lw=1, label=f"threshold {THRESHOLD:g}")
     ax.axvline(drive, color="grey", ls="--", label="drive stopped")
     for t, name in ((t_evap, "evaporation"), (t_cool, "cooling clustering")):
         if np.isfinite(t):
@@ -97,7 +99,7 @@ def run(ctx: Context) -> list[Check]:
     ctx.save(fig, "fig1_ks")
     rows = [
         # a dynamical cluster exists while driven: D of the last 2 s above the threshold
-        Check("fig1_ks", "per-period max D, last 2 s of drive", d_drive, "> 0.3", "above threshold",
+        Check("fig1_ks", "per-period max D, last 2 s of drive", d_drive, f"> {THRESHOLD:g}", "above threshold",
               verdict(d_drive > THRESHOLD)),
         # evaporation: the paper's curve drops "sharply" under the threshold after the stop;
         # 1 s is ten periods, many crossings of the 25 mm gap at the piston speed 0.31 m/s
@@ -119,7 +121,7 @@ def run(ctx: Context) -> list[Check]:
     if cool.any():
         k = int(np.argmax(np.where(cool, ds, -1)))
         rows.append(Check("fig1_ks", "largest D after the evaporation, and when (t - t_stop [s])",
-                          (float(ds[k]), float(times[k] - drive)), "> 0.3 from 5 s", "info", "INFO"))
+                          (float(ds[k]), float(times[k] - drive)), f"> {THRESHOLD:g} from 5 s", "info", "INFO"))
     rows.append(Check("fig1_ks", "TC-touched collisions / collisions", stats.get("tc_collisions", 0)
                       / max(stats.get("collisions", 1), 1), "-", "info", "INFO"))
     return rows

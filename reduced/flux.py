@@ -197,7 +197,12 @@ class FluxFunction:
 def _vectorised(function: Callable, n) -> np.ndarray:
     """Evaluate ``function`` on an array and broadcast constants to the input's shape."""
     n = np.asarray(n, dtype=float)
-    return np.broadcast_to(np.asarray(function(n), dtype=float), n.shape).copy()
+    values = np.asarray(function(n))
+    if np.iscomplexobj(values):
+        if np.any(np.imag(values) != 0):
+            raise ValueError("the flux function takes complex values: it must be real for n >= 0")
+        values = np.real(values)
+    return np.broadcast_to(values.astype(float), n.shape).copy()
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -343,10 +348,12 @@ class SympyFlux(FluxFunction):
 
     Parameters
     ----------
-    expr : sympy.Expr
-        F as an expression in ``symbol`` [grains/period].
-    symbol : sympy.Symbol
-        The filling n.
+    expr : sympy.Expr or str
+        F as an expression in ``symbol`` [grains/period]; a text is parsed by
+        :func:`reduced.expression.parse_flux` (bounded, whitelisted: never ``sympify``), its
+        symbol is ``n``.
+    symbol : sympy.Symbol, optional
+        The filling n (not needed for a text).
     domain : (float, float)
         Fillings where F is defined [grains]; default [0, inf).
     breakpoints : tuple of float
@@ -359,10 +366,12 @@ class SympyFlux(FluxFunction):
     >>> F = SympyFlux(n * sp.exp(-n / 50), n)
     >>> float(F.derivative(50.0))
     0.0
+    >>> float(SympyFlux("n*exp(-n/50)")(50.0))
+    18.393972058572118
     """
 
     expr: object
-    symbol: object
+    symbol: object = None
     domain: tuple[float, float] = field(default=(0.0, math.inf), kw_only=True)
     breakpoints: tuple[float, ...] = field(default=(), kw_only=True)
     _function: Callable = field(init=False, repr=False, compare=False)
@@ -371,9 +380,18 @@ class SympyFlux(FluxFunction):
     def __post_init__(self):
         import sympy as sp
 
+        if isinstance(self.expr, str):
+            from .expression import parse_flux
+            expr, symbol = parse_flux(self.expr)
+            if self.symbol is not None and self.symbol != symbol:
+                raise ValueError(f"symbol={self.symbol!r}: a flux given as text is in n")
+            object.__setattr__(self, "symbol", symbol)
+        elif not isinstance(self.expr, sp.Expr):
+            raise ValueError(f"expr must be a sympy expression or a text, got {type(self.expr).__name__}")
+        else:
+            expr = self.expr
         if not isinstance(self.symbol, sp.Symbol):
             raise ValueError(f"symbol must be a sympy Symbol, got {self.symbol!r}")
-        expr = sp.sympify(self.expr)
         extra = expr.free_symbols - {self.symbol}
         if extra:
             raise ValueError(f"expr must depend on {self.symbol} only, got free symbols {sorted(map(str, extra))}")

@@ -198,7 +198,8 @@ def test_flux_and_diagram(swept, tmp_path):
     p = cli("diagram", "--flux", "0.3*n*exp(-n/100)", "--n-range", "1,200")
     assert "BifurcationDiagram" in p.stdout
     cli("plot", "diagram", tmp_path / "d.npz", "--out", tmp_path / "d2.pdf")
-    user_error("diagram", "--flux", "__import__('os').system('echo hi')", match="'__'")
+    user_error("diagram", "--flux", "__import__('os').system('echo hi')",
+               match="is not a number, n")
     user_error("diagram", "--flux", "open(n)", match="name 'open' is unknown", in_process=True)
     user_error("diagram", "--fit", tmp_path / "nofit.json", match="nofit.json", in_process=True)
     (tmp_path / "bad.json").write_text('{"kind": "paper", "c1": "import os"}')
@@ -227,22 +228,29 @@ def test_plot_and_xyz(swept, tmp_path):
     user_error("xyz", tmp_path / "missing.h5", "--out", tmp_path / "r.xyz", match="missing.h5")
 
 
-@pytest.mark.parametrize("text, match", [
-    ("__import__('os')", "'__'"), ("n.__class__", "'__'"), ("eval(n)", "name 'eval'"),
-    ("lambda: n", "characters"), ("x * n", "name 'x'"), ("n; n", "characters"),
-    ("1/0", "not finite"), ("exp", "single symbol n"), ("n" * 600, "at most"),
-])
-def test_flux_parser_refuses(text, match):
-    from edmd.safe_expr import parse_flux
-    with pytest.raises(ValueError, match=match):
-        parse_flux(text)
+def test_diagram_flux_expression_refused_fast(tmp_path):
+    # a constant tower and a law that overflows on the range: one-line errors naming --flux
+    user_error("diagram", "--flux", "9**9**9**9", match="overflows")
+    user_error("diagram", "--flux", "exp(exp(exp(n)))",
+               match="--flux='exp(exp(exp(n)))' is not finite on n in [1, 16000]")
 
 
-def test_flux_parser_accepts():
-    import sympy as sp
-    from edmd.safe_expr import parse_flux
-    expr, n = parse_flux("0.3*n*exp(-n/9e2) + n^2/(1+n)")
-    assert sp.simplify(expr - (sp.Float(0.3) * n * sp.exp(-n / 900) + n**2 / (1 + n))) == 0
+def test_diagram_shares_act_or_are_refused(tmp_path):
+    # each share option changes the diagram of the 2 x 2 cell (the stationary states are those
+    # of F alone; their eigenvalues are C's), or is refused with a reason
+    import reduced
+    eigenvalues = []
+    for k, args in enumerate(((), ("--diagonal", "0.3"), ("--side", "0.4"), ("--side", "0.46"))):
+        cli("diagram", "--flux", "n*exp(-n/900)", "--n-range", "1,8000", *args,
+            "--out", tmp_path / f"d{k}.npz")
+        d = reduced.BifurcationDiagram.load(tmp_path / f"d{k}.npz")
+        eigenvalues.append(np.concatenate([b.eigenvalues[:3].ravel() for b in d.branches]))
+    for k in (1, 2):
+        assert not np.allclose(eigenvalues[k], eigenvalues[0])
+    np.testing.assert_allclose(eigenvalues[3], eigenvalues[0], atol=1e-4)  # 0.46 fixes 0.08
+    user_error("diagram", "--side", "1.5", match="--side=1.5 is out of range")
+    user_error("diagram", "--side", "0.6", match="--side <= 0.5")
+    user_error("diagram", "--side", "0.4", "--diagonal", "0.3", match="2 x side + diagonal")
 
 
 def test_animate(tmp_path):

@@ -1,0 +1,209 @@
+"""The runs of the calibration map, each kept as a small ``.npz`` record the moment it ends.
+
+Two kinds of run, both of plain SI parameters:
+
+- ``cell``: the paper's 2 x 2 cell from a uniform start, recorded through ``edmd.sweep``'s
+  worker (an HDF5 file with checkpoints while it runs, so an interrupted run resumes); when it
+  ends its fillings, transition counts and counters go to the record and the HDF5 file is
+  deleted.
+- ``onset``: one compartment (15 x 15 mm, L = 25 mm, no partitions), sampled at the four phases
+  0, pi/2, pi, 3 pi/2 of every period: the KS statistic D and the centre of mass of the heights
+  between the pistons, the histogram of those heights, the summed squared speeds in each height
+  bin (per block of ``KE_BLOCK`` periods), so that any clustering criterion can be computed
+  afterwards from the profiles, and the engine's cumulative counters after each period. Short runs: an interrupted one starts again.
+
+A record holds the parameters it was made with (JSON) and is read only if they match, so a
+changed map never reuses a run of other parameters. A rerun skips every finished record.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+#: Bins of the reduced height u = (z - z_bottom) / gap in [0, 1] of the onset profiles.
+PROFILE_BINS = 25
+#: Sampling phases of the onset runs (fractions of a period); index 0 is phase 0 (the period end).
+PHASES = (0.0, 0.25, 0.5, 0.75)
+#: Periods per block of the summed squared speeds per height bin (``v2_sum`` [m^2/s^2]).
+KE_BLOCK = 10
+
+
+@dataclass(frozen=True, slots=True)
+class MapRun:
+    """One run of the map.
+
+    Attributes
+    ----------
+    kind : {"cell", "onset"}
+    parameters : tuple of (str, value)
+        SI parameters of :meth:`edmd.Simulation.from_parameters` (``n_grains`` included).
+    seed, n_periods : int
+    stage : int
+        Order of computation: lower stages first (a stopped map is complete up to a stage).
+    """
+
+    kind: str
+    parameters: tuple
+    seed: int
+    n_periods: int
+    stage: int = 0
+
+    @property
+    def params(self) -> dict:
+        return dict(self.parameters)
+
+    @property
+    def n_grains(self) -> int:
+        return int(self.params["n_grains"])
+
+    @property
+    def name(self) -> str:
+        """File stem: kind, grain parameters, N, seed and length."""
+        p = self.params
+        parts = [self.kind, f"eps={p.get('restitution', 0.9):g}", f"mu={p.get('friction', 0.0):g}"]
+        for key, short in (("tangential_restitution", "beta0"), ("wall_restitution", "epsw"),
+                           ("tc", "tc")):
+            if p.get(key) is not None:
+                parts.append(f"{short}={p[key]:g}")
+        parts += [f"N={self.n_grains}", f"seed={self.seed}", f"T={self.n_periods}"]
+        return "_".join(parts)
+
+    def identity(self) -> str:
+        """JSON of everything that defines the run (stored in its record)."""
+        return json.dumps({"kind": self.kind, "parameters": _plain(self.params), "seed": self.seed,
+                           "n_periods": self.n_periods}, sort_keys=True)
+
+    @property
+    def cost(self) -> float:
+        """Rough relative CPU cost (grain-periods), for load balancing."""
+        return float(self.n_grains * self.n_periods)
+
+
+def _plain(p: dict) -> dict:
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in p.items()}
+
+
+def record_path(folder: Path, run: MapRun) -> Path:
+    return Path(folder) / f"{run.name}.npz"
+
+
+def load_record(folder: Path, run: MapRun):
+    """The record of ``run`` as a dict of arrays (plus ``stats``), None if absent or made with
+    other parameters."""
+    path = record_path(folder, run)
+    if not path.exists():
+        return None
+    try:
+        with np.load(path) as f:
+            if str(f["identity"]) != run.identity():
+                return None
+            rec = {k: f[k] for k in f.files if k not in ("identity", "stats")}
+            rec["stats"] = json.loads(str(f["stats"]))
+    except (OSError, ValueError, KeyError):
+        return None
+    return rec
+
+
+def _save_record(path: Path, run: MapRun, stats: dict, **arrays) -> None:
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez_compressed(tmp, identity=np.array(run.identity()), stats=np.array(json.dumps(stats)),
+                        **arrays)
+    os.replace(tmp, path)
+
+
+def _cell_run(run: MapRun, folder: Path) -> None:
+    import edmd
+    from edmd.sweep import SweepTask, run_task
+    h5 = Path(folder) / f"{run.name}.h5"
+    task = SweepTask(parameters=run.parameters, seed=run.seed, n_periods=run.n_periods,
+                     path=str(h5), checkpoint_every=100)
+    t0 = time.process_time()
+    run_task(task)
+    r = edmd.load(h5)
+    stats = {k: (float(v) if isinstance(v, float) else int(v)) for k, v in r.stats.items()
+             if isinstance(v, (int, float, np.integer, np.floating))}
+    stats["cpu_s_this_call"] = time.process_time() - t0
+    _save_record(record_path(folder, run), run, stats,
+                 fillings=r.fillings.astype(np.int16), transitions=r.transitions.astype(np.int16))
+    h5.unlink()
+
+
+def _onset_run(run: MapRun, folder: Path) -> None:
+    import edmd
+    from edmd.analysis import ks_uniform_statistic, reduced_heights
+    sim = edmd.Simulation.from_parameters(run.params, seed=run.seed)
+    cell = sim.container
+    T = cell.period
+    P, Q, B = run.n_periods, len(PHASES), PROFILE_BINS
+    D = np.empty((P, Q), np.float32)
+    zc = np.empty((P, Q), np.float32)
+    hist = np.empty((P, Q, B), np.int16)
+    ke = np.zeros(((P + KE_BLOCK - 1) // KE_BLOCK, Q, B))
+    counters = np.empty((P, len(sim.engine.counters)), np.int64)
+    t0 = time.process_time()
+    for k in range(P):
+        for q in (1, 2, 3, 0):
+            sim.engine.advance(k * T + (q if q else Q) * T / Q)
+            u = np.clip(reduced_heights(sim.positions, sim.time, cell), 0.0, 1.0 - 1e-12)
+            D[k, q] = ks_uniform_statistic(u)
+            zc[k, q] = u.mean() - 0.5
+            b = (u * B).astype(np.int64)
+            hist[k, q] = np.bincount(b, minlength=B)
+            v2 = (sim.velocities ** 2).sum(axis=1)
+            ke[k // KE_BLOCK, q] += np.bincount(b, weights=v2, minlength=B)
+        counters[k] = sim.engine.counters
+    stats = {**{k: int(v) for k, v in sim.engine.stats.items() if isinstance(v, (int, np.integer))},
+             "cpu_s": time.process_time() - t0, "counter_names": list(sim.engine.stats)}
+    _save_record(record_path(folder, run), run, stats, D=D, mean_height=zc, hist=hist,
+                 v2_sum=ke.astype(np.float32), counters=counters)
+
+
+def _work(run: MapRun, folder: str) -> tuple[str, float]:
+    t0 = time.perf_counter()
+    (_cell_run if run.kind == "cell" else _onset_run)(run, Path(folder))
+    return run.name, time.perf_counter() - t0
+
+
+def compute(runs, folder, *, jobs: int = 2, echo=print) -> int:
+    """Run every map run that has no record in ``folder`` yet, lower stages first.
+
+    Records are written the moment a run ends, so an interrupted call loses at most the runs in
+    progress (a cell run resumes from its last checkpoint). Returns the number of runs made.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    todo = [r for r in runs if load_record(folder, r) is None]
+    # lower stages first; inside a stage the costliest first (the pool stays busy)
+    todo.sort(key=lambda r: (r.stage, -r.cost))
+    if not todo:
+        return 0
+    echo(f"calibration map: {len(runs) - len(todo)} of {len(runs)} runs on record, "
+         f"{len(todo)} to run in {folder}")
+    t0 = time.perf_counter()
+    failed = []
+    if jobs <= 1:
+        for i, r in enumerate(todo, 1):
+            name, s = _work(r, str(folder))
+            echo(f"  [{i}/{len(todo)}] {name}: {s:.0f} s")
+        return len(todo)
+    with cf.ProcessPoolExecutor(max_workers=jobs) as ex:
+        futures = {ex.submit(_work, r, str(folder)): r for r in todo}
+        for i, f in enumerate(cf.as_completed(futures), 1):
+            try:
+                name, s = f.result()
+            except Exception as exc:  # reported; the other runs go on, a rerun tries it again
+                failed.append(futures[f].name)
+                echo(f"  [{i}/{len(todo)}] {futures[f].name} FAILED: {type(exc).__name__}: {exc}")
+                continue
+            echo(f"  [{i}/{len(todo)}] {name}: {s:.0f} s (elapsed {time.perf_counter() - t0:.0f} s)")
+            sys.stdout.flush()
+    if failed:
+        raise RuntimeError(f"{len(failed)} map run(s) failed (rerun to retry): {', '.join(failed)}")
+    return len(todo)

@@ -1,0 +1,356 @@
+"""calibrate: which grain parameters reproduce the paper's MD observables (a sensitivity map).
+
+The paper never states eps, mu, its tangential constant nor its KS threshold. This check maps,
+with our engine, how the paper's MD observables move with them:
+
+- eps in {0.8, 0.85, 0.9, 0.95} x mu in {0, 0.1, 0.2, 0.3, 0.5} (rough spheres: Walton's law
+  with beta0 = 0.35; friction acts on walls, partitions and pistons as on grains), then, around
+  the best point, beta0 = 0 (the value the paper's springless law of Eq. 3 maps to,
+  ``edmd.soft_engine.sticking_tangential_restitution``), a lower and a higher wall restitution
+  and a longer TC time;
+- for each point: the one-compartment onset N_c1, the four-compartment MD diagram after 1200
+  periods from the uniform start (regimes on 12 N in [400, 10000]) with its thresholds
+  N_first-trap, N_2, N_4, the flux function of Fig. 6 (fit of Eqs. 8-9), the flux shares C, and
+  at N = 4200 the kinds of the two-trap pairs (diagonal, side across x = Lambda/2, side across
+  y = Lambda/2).
+
+The score (stated before the map was run): each observable's deviation from the paper in units
+of the tolerance the paper checks already give it, capped at 3, squared, weighted and summed:
+
+=============================  =======  =========  ======  ==========================
+observable                     paper    tolerance  weight  where the tolerance is from
+=============================  =======  =========  ======  ==========================
+N_first-trap (2 x 2 cell)      808      400        1       fig5_md_diagram
+N_2                            3000     800        1       fig5_md_diagram
+N_4                            6000     1000       1       fig5_md_diagram
+two-trap depth at N = 4200     0.45     0.1        1       the paper's Fig. 4 (0.4-0.5)
+c_side                         0.46     0.04       1       eq10_flux_matrix
+c_diagonal                     0.08     0.04       1       eq10_flux_matrix
+N_m (fit of Eqs. 8-9)          2849     712        0.5     fig6_flux (25 %); ill-conditioned
+N_c1 (one compartment)         808      100        0.5     criterion; Eq. (4), not an MD number
+=============================  =======  =========  ======  ==========================
+
+A threshold the diagram does not show counts as the cap (3 tolerances). The two-trap depth is
+the mean of the two largest shares at N = 4200. Lower is better; the point with the lowest score
+is the paper set (``edmd.Grains.paper``).
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from collections import Counter
+
+import numpy as np
+
+from ._common import DIAGONAL_PAIRS, ONE_COMPARTMENT, PAPER_CELL, Context, final_shares, fit_flux, regime
+from ._map_runs import MapRun, compute, load_record
+
+EPS_GRID = (0.8, 0.85, 0.9, 0.95)
+MU_GRID = (0.0, 0.1, 0.2, 0.3, 0.5)
+#: Walton's tangential restitution of the map's rough spheres (the Grains default, glass).
+BETA0 = 0.35
+#: The four-compartment grid, split in two halves computed one after the other.
+CELL_GRID_FIRST = (800, 2000, 2800, 4200, 6000, 7500)
+CELL_GRID_SECOND = (400, 1200, 1600, 3600, 5000, 10000)
+CELL_PERIODS = 1200
+#: One-compartment onset runs.
+ONSET_GRID = (200, 300, 450, 600, 800, 1000, 1300, 1600, 1900)
+ONSET_PERIODS = 300
+#: Quick mode: a gas and a cluster of one compartment (60 periods).
+QUICK_ONSET = (200, 1400)
+#: N of the two-trap pair statistics.
+PAIR_N = 4200
+
+_GEOMETRY = ("width", "piston_distance", "amplitude", "frequency", "partition_height",
+             "compartments")
+
+
+def grain_point(eps: float, mu: float, beta0: float = BETA0, **extra) -> tuple:
+    """The grain parameters of one map point, explicit (defaults of edmd.Grains may change)."""
+    return tuple(sorted({"restitution": eps, "friction": mu,
+                         "tangential_restitution": beta0 if mu > 0 else BETA0, **extra}.items()))
+
+
+def base_points():
+    """The eps x mu grid."""
+    return [grain_point(e, m) for e, m in itertools.product(EPS_GRID, MU_GRID)]
+
+
+def _cell(point, n, seed, stage, geometry=PAPER_CELL, periods=CELL_PERIODS, kind="cell"):
+    geo = {k: geometry[k] for k in _GEOMETRY}
+    return MapRun(kind, tuple(sorted({**geo, **dict(point), "n_grains": n}.items())), seed,
+                  periods, stage)
+
+
+def map_runs(points, *, quick: bool = False):
+    """Every run of the map for these grain points, in stages.
+
+    0: one-compartment onsets (seed 1); 1 and 2: the two halves of the four-compartment grid
+    (seed 1); 3: seeds 2 and 3 at N = 4200; 4: seed 2 on the whole grid.
+    """
+    if quick:
+        out = []
+        for p in points:
+            out += [_cell(p, n, 1, 0, ONE_COMPARTMENT, 60, "onset") for n in QUICK_ONSET]
+            out += [_cell(p, n, 1, 1) for n in (1200, 4200)]
+        return [MapRun(r.kind, r.parameters, r.seed, 60 if r.kind == "cell" else r.n_periods,
+                       r.stage) for r in out]
+    out = []
+    for p in points:
+        out += [_cell(p, n, 1, 0, ONE_COMPARTMENT, ONSET_PERIODS, "onset") for n in ONSET_GRID]
+        out += [_cell(p, n, 1, 1) for n in CELL_GRID_FIRST]
+        out += [_cell(p, n, 1, 2) for n in CELL_GRID_SECOND]
+        out += [_cell(p, PAIR_N, s, 3) for s in (2, 3)]
+        out += [_cell(p, n, 2, 4) for n in CELL_GRID_FIRST + CELL_GRID_SECOND if n != PAIR_N]
+    return out
+
+
+#: The score: observable -> (paper value, tolerance, weight); see the module docstring.
+SCORE = {"N_first": (808, 400, 1.0), "N_2": (3000, 800, 1.0), "N_4": (6000, 1000, 1.0),
+         "depth_4200": (0.45, 0.1, 1.0), "c_side": (0.46, 0.04, 1.0), "c_diagonal": (0.08, 0.04, 1.0),
+         "N_m": (2849, 712, 0.5), "N_c1": (808, 100, 0.5)}
+#: Deviation (in tolerances) counted for an observable the map does not show.
+SCORE_CAP = 3.0
+
+
+def pair_kind(shares) -> str:
+    """Which two compartments of the 2 x 2 cell hold the two largest shares: ``diagonal``,
+    ``side-x`` (across the partition x = Lambda/2: compartments 0-1 or 2-3) or ``side-y``
+    (across y = Lambda/2: 0-2 or 1-3); index ix + 2 iy."""
+    a, b = sorted(np.argsort(np.asarray(shares))[-2:].tolist())
+    if (a, b) in DIAGONAL_PAIRS:
+        return "diagonal"
+    return "side-x" if b - a == 1 else "side-y"
+
+
+def score(values: dict) -> float:
+    """Weighted sum of squared deviations from the paper, in tolerances, each capped (NaN or
+    missing counts as the cap)."""
+    total = 0.0
+    for key, (paper, tol, weight) in SCORE.items():
+        v = values.get(key, math.nan)
+        z = SCORE_CAP if not np.isfinite(v) else min(abs(v - paper) / tol, SCORE_CAP)
+        total += weight * z * z
+    return total
+
+
+def _diagram(cell_runs):
+    """Majority regime per N and the thresholds of the uniform-start runs (fig5's rules)."""
+    from .fig5_md_diagram import regimes_by_n, transitions
+    major, per_n = regimes_by_n(cell_runs)
+    found = transitions(major)
+    return major, per_n, {"N_first": found["N_c"], "N_2": found["N_2"], "N_4": found["N_4"]}
+
+
+def _flux_shares(cell_runs):
+    """Mean side and diagonal shares of the pooled C, with run-to-run standard errors."""
+    import reduced
+    from .eq10_flux_matrix import shares
+    pooled = shares(reduced.estimate_flux_matrix([r["transitions"] for r in cell_runs]))
+    per_run = np.array([shares(reduced.estimate_flux_matrix(r["transitions"])) for r in cell_runs])
+    err = per_run.std(axis=0, ddof=1) / math.sqrt(len(per_run)) if len(per_run) > 1 else (math.nan,) * 2
+    return pooled, tuple(float(e) for e in err)
+
+
+def summarise_point(point, records: dict, onset_fn) -> dict:
+    """Every observable of one grain point from its records ({MapRun: record})."""
+    cells = [{"n_grains": r.n_grains, "seed": r.seed, "uniform_start": True,
+              "fillings": rec["fillings"].astype(np.int64),
+              "transitions": rec["transitions"].astype(np.int64), "stats": rec["stats"]}
+             for r, rec in records.items() if r.kind == "cell" and rec is not None]
+    onsets = {r: rec for r, rec in records.items() if r.kind == "onset" and rec is not None}
+    out = {"point": dict(point), "runs_on_record": len(cells) + len(onsets),
+           "runs_planned": len(records)}
+    if onsets:
+        out.update(onset_fn(onsets))
+    if not cells:
+        return out
+    major, per_n, thresholds = _diagram(cells)
+    out.update(thresholds, regimes=major)
+    out["shares"] = {n: [final_shares(c).round(3).tolist() for c in cells if c["n_grains"] == n]
+                     for n in sorted(per_n)}
+    at = [c for c in cells if c["n_grains"] == PAIR_N]
+    if at:
+        out["depth_4200"] = float(np.mean([np.sort(final_shares(c))[-2:].mean() for c in at]))
+        kinds = [pair_kind(final_shares(c)) for c in at if regime(final_shares(c)) == "two traps"]
+        out["pairs_4200"] = dict(Counter(kinds))
+        out["seeds_4200"] = len(at)
+    (side, diag), (e_side, e_diag) = _flux_shares(cells)
+    out.update(c_side=side, c_diagonal=diag, c_side_err=e_side, c_diagonal_err=e_diag)
+    try:
+        F, _, _ = fit_flux(cells, width=50)
+        out.update(N_m=float(F.capacity), N_m_err=float(F.uncertainty["capacity"]),
+                   flux={k: float(getattr(F, k)) for k in ("c1", "c2", "p", "capacity")},
+                   flux_err=dict(F.uncertainty))
+    except (RuntimeError, ValueError) as exc:
+        out["flux_error"] = f"{type(exc).__name__}: {exc}"
+    out["cpu_s"] = float(sum(c["stats"].get("cpu_s_this_call", 0.0) for c in cells)
+                         + sum(rec["stats"].get("cpu_s", 0.0) for rec in onsets.values()))
+    out["score"] = score(out)
+    return out
+
+
+def map_summary(ctx: Context, runs) -> list[dict]:
+    """One summary per grain point of ``runs``, from the records on file (missing ones skipped)."""
+    from .onset import onset_from_records
+    folder = ctx.run_dir("calibrate")
+    by_point = {}
+    for r in runs:
+        key = tuple((k, v) for k, v in r.parameters if k in _GRAIN_KEYS)
+        by_point.setdefault(key, {})[r] = load_record(folder, r)
+    return [summarise_point(p, recs, onset_from_records) for p, recs in by_point.items()]
+
+
+_GRAIN_KEYS = ("restitution", "friction", "tangential_restitution", "wall_restitution", "tc")
+
+
+def _f(x, digits=0, err=None):
+    if x is None or not np.isfinite(x):
+        return "-"
+    text = f"{x:.{digits}f}"
+    return text + (f" ± {err:.{digits}f}" if err is not None and np.isfinite(err) else "")
+
+
+def point_label(point: dict) -> str:
+    text = f"eps {point['restitution']:g}, mu {point['friction']:g}"
+    if point["friction"] > 0:
+        text += f", beta0 {point['tangential_restitution']:g}"
+    for key, short in (("wall_restitution", "eps_w"), ("tc", "t_c")):
+        if key in point:
+            text += f", {short} {point[key]:g}"
+    return text
+
+
+def table_markdown(summaries) -> str:
+    """The map as a Markdown table, best score first."""
+    head = ("| point | N_c1 [bracket] | N_first | N_2 | N_4 | depth at 4200 | two-trap pairs at 4200 "
+            "(diag/side-x/side-y of seeds) | c_side | c_diagonal | N_m | score | runs |")
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    paper = ("| paper | 808 (Eq. 4) | 808 | ~3000 | ~6000 | ~0.45 | mostly diagonal | 0.46 | 0.08 "
+             "| 2849 | 0 | |")
+    lines.append(paper)
+    for s in sorted(summaries, key=lambda s: s.get("score", math.inf)):
+        br = s.get("N_c1_bracket")
+        pairs = s.get("pairs_4200", {})
+        lines.append(
+            f"| {point_label(s['point'])} | {_f(s.get('N_c1', math.nan))}"
+            f"{f' [{br[0]}, {br[1]}]' if br else ''} | {_f(s.get('N_first', math.nan))} "
+            f"| {_f(s.get('N_2', math.nan))} | {_f(s.get('N_4', math.nan))} "
+            f"| {_f(s.get('depth_4200', math.nan), 2)} "
+            f"| {pairs.get('diagonal', 0)}/{pairs.get('side-x', 0)}/{pairs.get('side-y', 0)} of "
+            f"{s.get('seeds_4200', 0)} "
+            f"| {_f(s.get('c_side', math.nan), 3, s.get('c_side_err'))} "
+            f"| {_f(s.get('c_diagonal', math.nan), 3, s.get('c_diagonal_err'))} "
+            f"| {_f(s.get('N_m', math.nan), 0, s.get('N_m_err'))} | {_f(s.get('score', math.nan), 1)} "
+            f"| {s['runs_on_record']}/{s['runs_planned']} |")
+    return "\n".join(lines)
+
+
+def plot_map(summaries, ax=None):
+    """Thresholds, shares and N_m against eps, one line per mu; the paper's values dashed.
+    Returns the figure."""
+    import matplotlib.pyplot as plt
+    panels = (("N_c1", "N_c1 (one compartment)", 808), ("N_first", "N_first-trap", 808),
+              ("N_2", "N_2 (two traps)", 3000), ("N_4", "N_4 (homogeneous again)", 6000),
+              ("c_side", "c_side", 0.46), ("c_diagonal", "c_diagonal", 0.08),
+              ("N_m", "N_m (fit of Eqs. 8-9)", 2849), ("depth_4200", "two-trap depth at N = 4200", 0.45))
+    fig, axes = plt.subplots(2, 4, figsize=(15, 6.5), sharex=True)
+    base = [s for s in summaries if set(s["point"]) <= {"restitution", "friction", "tangential_restitution"}
+            and (s["point"]["friction"] == 0 or s["point"]["tangential_restitution"] == BETA0)]
+    mus = sorted({s["point"]["friction"] for s in base})
+    colors = plt.cm.viridis(np.linspace(0, 0.9, max(len(mus), 1)))
+    for ax, (key, title, paper) in zip(axes.flat, panels):
+        for mu, col in zip(mus, colors):
+            pts = sorted((s["point"]["restitution"], s.get(key, math.nan)) for s in base
+                         if s["point"]["friction"] == mu)
+            x, y = np.array(pts, dtype=float).T
+            ax.plot(x, y, "o-", color=col, label=f"mu = {mu:g}")
+        ax.axhline(paper, color="k", ls="--", lw=1, label="paper")
+        ax.set_title(title, fontsize="medium")
+    for ax in axes[-1]:
+        ax.set_xlabel("eps")
+    axes[0, 0].legend(fontsize="small")
+    fig.suptitle("calibration map: MD observables against eps for each mu "
+                 "(a point missing where the runs do not show the threshold)", fontsize="medium")
+    fig.tight_layout()
+    return fig
+
+
+def onset_table_markdown(summaries) -> str:
+    """D, piston contacts per grain and period and state of every onset run, by point."""
+    lines = ["| point | N | D (last third) | piston contacts / grain / period | densest bin, "
+             "packing fraction | state |", "|---|---|---|---|---|---|"]
+    for s in summaries:
+        for st in s.get("onset_states", []):
+            lines.append(f"| {point_label(s['point'])} | {st['n']} | {st['D_tail']:.3f} "
+                         f"| {st['piston_per_grain']:.2f} | {st['peak_packing']:.3f} | {st['state']} |")
+    return "\n".join(lines)
+
+
+def run(ctx: Context) -> list:
+    """The map (computed, or read from the records with ``ctx.cached``), its table, figure and
+    rows; the best-scoring point against ``edmd.Grains.paper``."""
+    import json
+
+    from ._common import Check, verdict
+    points = [grain_point(0.9, 0.0), grain_point(0.9, 0.3)] if ctx.quick else base_points()
+    runs = map_runs(points, quick=ctx.quick)
+    if not ctx.cached:
+        compute(runs, ctx.run_dir("calibrate"), jobs=ctx.jobs)
+    summaries = map_summary(ctx, runs)
+    (ctx.out / "calibrate_table.md").write_text(
+        "# calibration map\n\n" + table_markdown(summaries) + "\n\n## one-compartment onset runs\n\n"
+        + onset_table_markdown(summaries) + "\n")
+    (ctx.out / "calibrate_summary.json").write_text(json.dumps(summaries, indent=1, default=_json))
+    ctx.save(plot_map(summaries), "calibrate")
+    done = sum(s["runs_on_record"] for s in summaries)
+    planned = sum(s["runs_planned"] for s in summaries)
+    rows = [Check("calibrate", "map runs on record", done, planned, "all", verdict(done == planned),
+                  note=f"{len(summaries)} grain points; "
+                       f"{sum(s.get('cpu_s', 0) for s in summaries) / 3600:.1f} CPU hours")]
+    for s in sorted(summaries, key=lambda s: s.get("score", math.inf)):
+        rows.append(Check("calibrate", f"score at {point_label(s['point'])}", s.get("score", math.nan),
+                          0, "info (lower is better)", "INFO",
+                          note=f"N_c1 {s.get('N_c1', math.nan):.0f}, N_first {s.get('N_first', math.nan):.0f}, "
+                               f"N_2 {s.get('N_2', math.nan):.0f}, N_4 {s.get('N_4', math.nan):.0f}, "
+                               f"c {s.get('c_side', math.nan):.3f}/{s.get('c_diagonal', math.nan):.3f}, "
+                               f"N_m {s.get('N_m', math.nan):.0f}, runs {s['runs_on_record']}/{s['runs_planned']}"))
+    cells_ok = all(np.all(rec["fillings"].sum(axis=1) == r.n_grains)
+                   for r in runs if r.kind == "cell"
+                   for rec in [load_record(ctx.run_dir("calibrate"), r)] if rec is not None)
+    rows.append(Check("calibrate", "fillings sum to N at every period (all cell runs)", cells_ok,
+                      True, "exact", verdict(cells_ok)))
+    if ctx.quick:
+        rows += _quick_rows(summaries)
+    return rows
+
+
+def _quick_rows(summaries) -> list:
+    """Quick-mode assertions: the onset criterion on a gas and a cluster of each regime."""
+    from ._common import Check, verdict
+    rows = []
+    for s in summaries:
+        states = {st["n"]: st for st in s.get("onset_states", [])}
+        # measured (300 periods): N = 200 is a gas for smooth spheres at eps = 0.9 (D 0.14) and
+        # below the crossover for mu = 0.3 (D 0.17); N = 1400 clusters in both (D 0.6 and 0.29)
+        gas, cluster = QUICK_ONSET
+        ok = gas in states and cluster in states and not states[gas]["clustered"] \
+            and states[cluster]["clustered"]
+        rows.append(Check("calibrate", f"onset criterion at {point_label(s['point'])}: "
+                          f"{gas} gas, {cluster} cluster",
+                          tuple(round(states[n]["D_tail"], 3) for n in QUICK_ONSET if n in states),
+                          "(< 0.2, > 0.2)", "threshold 0.2", verdict(ok),
+                          note=", ".join(f"N={n}: {st['state']}" for n, st in sorted(states.items()))))
+    return rows
+
+
+def _json(x):
+    if isinstance(x, (np.integer, np.floating)):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(type(x).__name__)
+
+
+__all__ = ["base_points", "grain_point", "map_runs", "pair_kind", "run", "score",
+           "summarise_point"]

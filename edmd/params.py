@@ -8,6 +8,11 @@ from dataclasses import dataclass
 #: Moment of inertia of a solid sphere in units of m R^2.
 INERTIA_FACTOR = 0.4
 
+#: Grain parameters that best reproduce the paper's MD observables, chosen by the score of the
+#: calibration map (``python -m paper_checks calibrate``; the map, the score and the choice are
+#: in paper_checks/README.md). The paper states none of them.
+PAPER_GRAINS = {"restitution": 0.9, "friction": 0.3, "tangential_restitution": 0.35}
+
 
 def _require(name: str, value, ok: bool, allowed: str) -> None:
     if not ok:
@@ -68,6 +73,32 @@ class Grains:
             _require("tc", self.tc, math.isfinite(self.tc) and self.tc >= 0, ">= 0 [s] or None")
         _require("density", self.density, math.isfinite(self.density) and self.density > 0,
                  "> 0 [kg/m^3]")
+
+    @classmethod
+    def paper(cls, n_grains: int, **changes) -> "Grains":
+        """Grains with the parameters that reproduce the paper's MD results (:data:`PAPER_GRAINS`).
+
+        The paper (Opsomer et al. 2013) gives neither the restitution nor the friction of its
+        soft spheres. The calibration map of ``paper_checks/calibrate.py`` measured, for eps in
+        {0.8, 0.85, 0.9, 0.95} and mu in {0, 0.1, 0.2, 0.3, 0.5}, the one-compartment onset, the
+        four-compartment diagram after 1200 periods, the flux function and the flux shares, and
+        scored each point by its distance to the paper's numbers in units of the paper checks'
+        tolerances; these parameters scored best (see paper_checks/README.md).
+
+        Parameters
+        ----------
+        n_grains : int
+            Number of grains.
+        **changes
+            Other fields of :class:`Grains` (e.g. ``radius``), or overrides of the paper's.
+
+        Examples
+        --------
+        >>> g = Grains.paper(4200)
+        >>> (g.restitution, g.friction, g.tangential_restitution)
+        (0.9, 0.3, 0.35)
+        """
+        return cls(n_grains=n_grains, **{**PAPER_GRAINS, **changes})
 
     @property
     def diameter(self) -> float:

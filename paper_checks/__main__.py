@@ -46,6 +46,10 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default="paper_checks_out", help="output folder (default: paper_checks_out)")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                         help="worker processes of the MD sweeps (default: 2)")
+    grains = parser.add_argument_group("grains (default: edmd.Grains.paper)")
+    for name in ("restitution", "friction", "tangential-restitution", "wall-restitution"):
+        grains.add_argument(f"--{name}", type=float, default=None,
+                            help=f"{name.replace('-', ' ')} of every MD run")
     parser.add_argument("--cached", action="store_true",
                         help="calibrate only: report from the runs on record, run nothing new")
     args = parser.parse_args(argv)
@@ -53,7 +57,17 @@ def main(argv=None) -> int:
         parser.error(f"--jobs {args.jobs}: must be >= 1")
     if args.cached and args.name != "calibrate":
         parser.error(f"--cached: only calibrate reads a partial map, not {args.name}")
-    ctx = Context(out=Path(args.out), quick=args.quick, jobs=args.jobs, cached=args.cached)
+    from edmd.params import PAPER_GRAINS, Grains
+    changes = {k: v for k in ("restitution", "friction", "tangential_restitution",
+                              "wall_restitution") if (v := getattr(args, k)) is not None}
+    try:
+        Grains(n_grains=1, **{**PAPER_GRAINS, **changes})
+    except ValueError as exc:
+        parser.error(f"--{str(exc).split('=')[0].replace('_', '-')}: {exc}")
+    if changes and args.name == "calibrate":
+        parser.error("calibrate maps the grain parameters itself: give no grain option")
+    ctx = Context(out=Path(args.out), quick=args.quick, jobs=args.jobs, cached=args.cached,
+                  grains={**PAPER_GRAINS, **changes})
     names = CHECKS if args.name == "all" else (args.name,)
     rows, times = run_checks(names, ctx)
     text = summary_markdown(rows, times, ctx)

@@ -19,12 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-#: The paper's cell (SI), as edmd.Simulation.from_parameters names it.
+#: The paper's cell (SI), as edmd.Simulation.from_parameters names it (geometry only: the
+#: grains are the context's, ``edmd.Grains.paper`` unless overridden).
 PAPER_CELL = {"width": 30e-3, "piston_distance": 50e-3, "amplitude": 5e-3, "frequency": 10.0,
-              "partition_height": 30e-3, "compartments": (2, 2), "restitution": 0.9}
+              "partition_height": 30e-3, "compartments": (2, 2)}
 #: One compartment of the criterion (SPEC section 4): Lambda = 15 mm, L = 25 mm, A = 5 mm, 10 Hz.
 ONE_COMPARTMENT = {"width": 15e-3, "piston_distance": 25e-3, "amplitude": 5e-3, "frequency": 10.0,
-                   "partition_height": 0.0, "compartments": (1, 1), "restitution": 0.9}
+                   "partition_height": 0.0, "compartments": (1, 1)}
 #: Side and diagonal neighbours of the 2 x 2 cell (0-based index ix + 2 iy).
 SIDE_PAIRS = ((0, 1), (0, 2), (1, 3), (2, 3))
 DIAGONAL_PAIRS = ((0, 3), (1, 2))
@@ -87,15 +88,21 @@ class Context:
         Worker processes of the MD sweeps.
     cached : bool
         Report from the runs on record only (the calibration map).
+    grains : dict, optional
+        Grain parameters of every MD run (SI names of :class:`edmd.Grains`); default
+        :data:`edmd.params.PAPER_GRAINS`, the parameters of ``edmd.Grains.paper``.
     """
 
     out: Path
     quick: bool = False
     jobs: int = 2
     cached: bool = False
+    grains: dict = None
     cache: dict = field(default_factory=dict)
 
     def __post_init__(self):
+        from edmd.params import PAPER_GRAINS
+        self.grains = dict(PAPER_GRAINS if self.grains is None else self.grains)
         self.out = Path(self.out)
         self.out.mkdir(parents=True, exist_ok=True)
         (self.out / "runs").mkdir(exist_ok=True)
@@ -103,6 +110,29 @@ class Context:
     @property
     def mode(self) -> str:
         return "quick" if self.quick else "full"
+
+    @property
+    def grain_tag(self) -> str:
+        """The grain parameters in a folder name, e.g. ``eps0.9_mu0.3_beta0.35``."""
+        g = self.grains
+        tag = f"eps{g.get('restitution', 0.9):g}_mu{g.get('friction', 0.0):g}"
+        if g.get("friction", 0.0) > 0:
+            tag += f"_beta{g.get('tangential_restitution', 0.35):g}"
+        return tag + "".join(f"_{k}{v:g}" for k, v in sorted(g.items())
+                             if k not in ("restitution", "friction", "tangential_restitution"))
+
+    @property
+    def grain_label(self) -> str:
+        """The grain parameters as text for notes and titles."""
+        g = self.grains
+        text = f"eps = {g.get('restitution', 0.9):g}, mu = {g.get('friction', 0.0):g}"
+        if g.get("friction", 0.0) > 0:
+            text += f", beta0 = {g.get('tangential_restitution', 0.35):g}"
+        return text
+
+    def parameters(self, geometry: dict, n_grains: int, **changes) -> dict:
+        """SI run parameters: ``geometry``, the context's grains (with ``changes``), N."""
+        return {**geometry, **self.grains, **changes, "n_grains": int(n_grains)}
 
     def run_dir(self, group: str) -> Path:
         """Run files of one group, separate for quick and full mode."""
@@ -158,7 +188,7 @@ def run_tasks(ctx: Context, group: str, specs, *, n_periods: int, snapshot_every
 
 # -- the shared sweep of the paper's cell (fig4, fig5, fig6, eq10, fig7, fig8) -------------------
 
-def paper_sweep_specs(quick: bool):
+def paper_sweep_specs(ctx: Context):
     """The MD runs of the paper's cell shared by fig4-fig8, and their length in periods.
 
     quick: N = 600 and N = 4200 (uniform starts), one seed, 50 periods (on this shared 2-core
@@ -166,11 +196,11 @@ def paper_sweep_specs(quick: bool):
     (13 values), seeds 1 and 2 (seed 1 only for 8500 and 10000), 1200 periods as in the
     paper (N = 4200, seed 1 is the run of Fig. 4).
     """
-    if quick:
-        return [(f"N={n}", {**PAPER_CELL, "n_grains": n}, 1) for n in (600, 4200)], 50
+    if ctx.quick:
+        return [(f"N={n}", ctx.parameters(PAPER_CELL, n), 1) for n in (600, 4200)], 50
     grid = (400, 800, 1200, 1600, 2000, 2800, 3600, 4200, 5000, 6000, 7000, 8500, 10000)
     # two seeds per N, one for the two costliest (8500, 10000: a third of the CPU otherwise)
-    return [(f"N={n}", {**PAPER_CELL, "n_grains": n}, s) for n in grid
+    return [(f"N={n}", ctx.parameters(PAPER_CELL, n), s) for n in grid
             for s in ((1, 2) if n <= 7000 else (1,))], 1200
 
 
@@ -179,8 +209,8 @@ def paper_sweep(ctx: Context):
     transitions (T, K, K), path; computed once per process and cached in ``ctx``."""
     if "paper_sweep" not in ctx.cache:
         import edmd
-        specs, n_periods = paper_sweep_specs(ctx.quick)
-        done = run_tasks(ctx, "paper_cell", specs, n_periods=n_periods)
+        specs, n_periods = paper_sweep_specs(ctx)
+        done = run_tasks(ctx, f"paper_cell_{ctx.grain_tag}", specs, n_periods=n_periods)
         runs = []
         for label, p, s, path in done:
             r = edmd.load(path)

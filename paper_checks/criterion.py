@@ -1,12 +1,14 @@
 """criterion: the clustering onset N_c of one compartment, by MD and the KS test (paper: 808).
 
 One compartment of the paper's cell as the criterion of Eq. (4) sees it (SPEC section 4):
-Lambda = 15 mm, L = 25 mm, A = 5 mm, f = 10 Hz, no partitions, eps = 0.9. Runs over a grid of
-N, the raw KS statistic D of the heights between the pistons against the uniform law
-(edmd.analysis, threshold 0.2 between the gas's 0.09-0.175 and both kinds of cluster) at the four
-phases 0, pi/2, pi, 3 pi/2 of every period. A run is clustered when the per-period largest D,
-averaged over the last third of the run, is above the threshold. N_c is the midpoint between the largest N where no seed clustered and the next
-grid value, counted from where every larger N clustered in at least half its seeds.
+Lambda = 15 mm, L = 25 mm, A = 5 mm, f = 10 Hz, no partitions, the context's grains
+(``edmd.Grains.paper`` by default). Runs over a grid of N, the raw KS statistic D of the
+heights between the pistons against the uniform law (edmd.analysis, threshold 0.2 between the
+gas's 0.09-0.175 and both kinds of cluster) at the four phases 0, pi/2, pi, 3 pi/2 of every
+period. A run is clustered when the per-period largest D, averaged over the last third of the
+run, is above the threshold. N_c is the midpoint between the largest N where no seed
+clustered and the next grid value, counted from where every larger N clustered in at least
+half its seeds. Full mode also brackets the onset at eps -+ 0.05.
 """
 from __future__ import annotations
 
@@ -24,13 +26,19 @@ PAPER_NC = 808
 THRESHOLD = DEFAULT_THRESHOLD
 
 
-def _configs(quick: bool):
-    if quick:
-        return {"main": dict(grid=(500, 1400), seeds=(1,), n_periods=60, eps=0.9)}
-    return {"main": dict(grid=(600, 700, 800, 900, 1000, 1100, 1200, 1400), seeds=(1, 2),
-                         n_periods=400, eps=0.9),
-            "eps=0.85": dict(grid=(500, 700, 900, 1100, 1400), seeds=(1,), n_periods=300, eps=0.85),
-            "eps=0.95": dict(grid=(700, 1000, 1400, 1800), seeds=(1,), n_periods=300, eps=0.95)}
+def _configs(ctx: Context):
+    """The main bracket at the context's grains, and eps -+ 0.05 on coarser grids (full mode)."""
+    eps = ctx.grains["restitution"]
+    if ctx.quick:
+        return {"main": dict(grid=(200, 1400), seeds=(1,), n_periods=60, eps=eps)}
+    # rough spheres cluster from a few hundred grains (calibration map), smooth ones at eps = 0.9
+    # from ~950: one grid brackets both
+    return {"main": dict(grid=(200, 300, 450, 600, 700, 800, 900, 1000, 1100, 1200, 1400),
+                         seeds=(1, 2), n_periods=400, eps=eps),
+            f"eps={eps - 0.05:g}": dict(grid=(200, 300, 500, 700, 900, 1100, 1400), seeds=(1,),
+                                        n_periods=300, eps=round(eps - 0.05, 6)),
+            f"eps={eps + 0.05:g}": dict(grid=(200, 300, 500, 700, 1000, 1400, 1800), seeds=(1,),
+                                        n_periods=300, eps=round(eps + 0.05, 6))}
 
 
 def ks_run(task):
@@ -68,8 +76,8 @@ def measure(ctx: Context, cfg: dict, tag: str):
     run, is above the threshold: a cluster can be a slab sloshing between the pistons with
     period 2T that looks uniform at phase 0 (seen at N = 1500), so one phase is not enough.
     """
-    d = ctx.run_dir(f"criterion_{tag}")
-    tasks = [({**ONE_COMPARTMENT, "n_grains": n, "restitution": cfg["eps"]}, s, cfg["n_periods"],
+    d = ctx.run_dir(f"criterion_{ctx.grain_tag}_{tag}")
+    tasks = [(ctx.parameters(ONE_COMPARTMENT, n, restitution=cfg["eps"]), s, cfg["n_periods"],
               str(d / f"N={n}_eps={cfg['eps']}_seed={s}_T={cfg['n_periods']}.npz"))
              for n in cfg["grid"] for s in cfg["seeds"]]
     order = sorted(tasks, key=lambda t: -t[0]["n_grains"])
@@ -111,7 +119,7 @@ def onset(results):
 
 def run(ctx: Context) -> list[Check]:
     import matplotlib.pyplot as plt
-    configs = _configs(ctx.quick)
+    configs = _configs(ctx)
     rows = []
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4))
     all_results = {}
@@ -134,21 +142,22 @@ def run(ctx: Context) -> list[Check]:
                 c_lo = [r["clustered"] for r in res if r["n"] == lo]
                 c_hi = [r["clustered"] for r in res if r["n"] == hi]
                 # quick assertion: the gas well below the onset stays a gas and a compartment well
-                # above it clusters within 60 periods (measured: N = 1400 clusters after 20-25 periods; SPEC: 1100-2000 clustered, 900 never did),
-                # so the onset is bracketed by [500, 1400], which contains the paper's 808
+                # above it clusters within 60 periods (measured: N = 1400 clusters after 20-25
+                # periods at eps = 0.9 with or without friction; N = 200 is a gas, D 0.14-0.17),
+                # so the onset is bracketed by [200, 1400], which contains the paper's 808
                 ok = (not any(c_lo)) and all(c_hi)
                 rows.append(Check("criterion", "onset bracket [gas N, clustered N]", (lo, hi), PAPER_NC,
                                   "808 inside the bracket (quick: 2 N values, 60 periods)",
                                   verdict(ok and lo < PAPER_NC < hi)))
             else:
-                # tolerance +-100 grains: the grid spacing (100) brackets N_c to +-50, and the
+                # tolerance +-100 grains: the grid spacing near 808 (100) brackets N_c to +-50, and the
                 # metastable gas near the onset (100-300+ periods, SPEC) can hide a cluster at the
                 # lowest clustering N in a 400-period run: one more half step
                 ok = within(nc, PAPER_NC, 100)
-                rows.append(Check("criterion", "N_c (one compartment, eps=0.9)", nc, PAPER_NC, "+-100",
-                                  verdict(ok, known_difference=np.isfinite(nc)),
-                                  note=f"bracket +-{half:g}; hard spheres, eps=0.9, mu=0, t_c=2.5e-5 s "
-                                       "(paper: soft spheres with friction, eps not given)"))
+                rows.append(Check("criterion", f"N_c (one compartment, {ctx.grain_label})", nc,
+                                  PAPER_NC, "+-100", verdict(ok, known_difference=np.isfinite(nc)),
+                                  note=f"bracket +-{half:g}; hard spheres with the TC rule; the "
+                                       "paper's 808 is its Eq. (4), not an MD measurement"))
         else:
             rows.append(Check("criterion", f"N_c at {tag}", nc, PAPER_NC, "info (eps dependence)", "INFO",
                               note=f"bracket +-{half:g}" if np.isfinite(nc) else

@@ -28,7 +28,7 @@ def simulate(ctx: Context, drive: float, after: float, samples_per_period: int =
     """Times [s] and D of one run: ``drive`` seconds driven, then ``after`` seconds stopped."""
     import edmd
     from edmd.analysis import KSClustering
-    p = {**ONE_COMPARTMENT, "n_grains": N_GRAINS}
+    p = ctx.parameters(ONE_COMPARTMENT, N_GRAINS)
     sim = edmd.Simulation.from_parameters(p, seed=1)
     period = sim.container.period
     dt = period / samples_per_period
@@ -103,7 +103,7 @@ def run(ctx: Context) -> list[Check]:
               verdict(d_drive > THRESHOLD)),
         # evaporation: the paper's curve drops "sharply" under the threshold after the stop;
         # 1 s is ten periods, many crossings of the 25 mm gap at the piston speed 0.31 m/s
-        Check("fig1_ks", "evaporation: t(D < 0.3) - t_stop [s]", t_evap - drive, "sharp drop (< 1 s)",
+        Check("fig1_ks", f"evaporation: t(D < {THRESHOLD:g}) - t_stop [s]", t_evap - drive, "sharp drop (< 1 s)",
               "< 1 s", verdict(np.isfinite(t_evap) and t_evap - drive < 1.0)),
     ]
     if ctx.quick:

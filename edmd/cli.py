@@ -293,8 +293,7 @@ def cmd_diagram(a) -> int:
     import reduced
     d = reduced.bifurcation_diagram(flux, _flux_matrix(a), n_range=a.n_range)
     print(repr(d))
-    for p in d.special_points:
-        print(f"{p.kind} at N = {p.n_total:.6g}")
+    print(d.format_points())
     if a.out:
         d.save(a.out)
     if a.plot:

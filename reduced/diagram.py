@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -148,12 +149,45 @@ class BifurcationDiagram:
 
     def __repr__(self) -> str:
         kinds = {}
-        for point in self.special_points:
+        for point in self.unique_points():
             kinds[point.kind] = kinds.get(point.kind, 0) + 1
         return (
             f"BifurcationDiagram({len(self.branches)} branches, special points {kinds}, "
             f"N in [{self.n_range[0]:.6g}, {self.n_range[1]:.6g}])"
         )
+
+    def unique_points(self, *, rtol: float = 1e-6) -> list:
+        """The special points once each, sorted by N.
+
+        Continuation finds a point once on every branch that is an image of another under a
+        symmetry of C (a permutation of the compartments): points of one kind whose N, sorted
+        fillings and eigenvalues agree (within ``rtol`` of N) are the same point, and the first
+        found stands for them. (States that only look alike, e.g. two traps in side and in
+        diagonal compartments, have other eigenvalues and stay apart.)
+        """
+        out = []
+        for point in sorted(self.special_points, key=lambda p: (p.n_total, p.kind)):
+            tol = rtol * point.n_total
+
+            def same(q):
+                return (q.kind == point.kind and math.isclose(q.n_total, point.n_total, rel_tol=rtol)
+                        and np.allclose(np.sort(q.fillings), np.sort(point.fillings), rtol=0, atol=tol)
+                        and np.allclose(np.sort_complex(q.eigenvalues), np.sort_complex(point.eigenvalues),
+                                        rtol=1e-4, atol=1e-6))
+
+            if not any(same(q) for q in out):
+                out.append(point)
+        return out
+
+    def format_points(self) -> str:
+        """One line per distinct special point: kind, N, the bracket of N and the fillings."""
+        lines = []
+        for p in self.unique_points():
+            lo, hi = np.sort(p.bracket_n_total)
+            lines.append(f"{p.kind:6s} at N = {p.n_total:.6g} (bracket +-{(hi - lo) / 2:.2g}; "
+                         f"fillings {np.array2string(p.fillings, precision=0)})"
+                         + ("" if p.located else " [not located to tolerance]"))
+        return "\n".join(lines)
 
     def states_at(self, n_total: float) -> list[tuple[np.ndarray, bool]]:
         """Fillings and ODE stability where the branches cross N = ``n_total`` (interpolated).
@@ -214,7 +248,7 @@ class BifurcationDiagram:
             return cls(branches=branches, special_points=points, n_range=tuple(data["n_range"].tolist()))
 
     def plot(self, ax=None, *, compartments=None, show_points: bool = True):
-        """n_i/N against N: stable thick (dark grey), unstable thin (black), as Fig. 8.
+        """n_i/N against N: stable thick (dark grey), unstable thin (black), as Fig. 8, with a legend.
 
         Parameters
         ----------
@@ -230,20 +264,28 @@ class BifurcationDiagram:
         """
         import matplotlib.pyplot as plt
 
+        from matplotlib.lines import Line2D
+
         ax = plt.gca() if ax is None else ax
+        stable_style, unstable_style = {"color": "0.35", "lw": 2.5}, {"color": "k", "lw": 0.7}
         for branch in self.branches:
             n, shares, stable = branch.n_total, branch.shares, branch.stable
             cuts = np.flatnonzero(stable[1:] != stable[:-1]) + 1
             for a, b in zip(np.r_[0, cuts], np.r_[cuts, len(n)]):
                 segment = slice(a, min(b + 1, len(n)))  # overlap one point so pieces join
-                style = {"color": "0.35", "lw": 2.5} if stable[a] else {"color": "k", "lw": 0.7}
+                style = stable_style if stable[a] else unstable_style
                 for i in range(shares.shape[1]) if compartments is None else compartments:
                     ax.plot(n[segment], shares[segment, i], solid_capstyle="butt", **style)
+        handles = [Line2D([], [], label="stable", **stable_style), Line2D([], [], label="unstable", **unstable_style)]
         if show_points:
-            markers = {"fold": "v", "branch": "o", "hopf": "s"}
-            for point in self.special_points:
+            markers = {"fold": "v", "branch": "o", "hopf": "s", "kink": "x"}
+            points = self.unique_points()
+            for point in points:
                 share = point.fillings / point.n_total
                 ax.plot(np.full(share.size, point.n_total), share, markers.get(point.kind, "x"), ms=4, mfc="none", color="C3")
+            handles += [Line2D([], [], ls="none", marker=markers.get(k, "x"), mfc="none", color="C3", label=f"{k} point")
+                        for k in sorted({p.kind for p in points})]
+        ax.legend(handles=handles, fontsize="small", loc="upper right")
         ax.set_xlim(*self.n_range)
         ax.set_ylim(0, 1)
         ax.set_xlabel("N [grains]")

@@ -30,7 +30,7 @@ class UserError(ValueError):
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
-        raise UserError(message)
+        raise UserError(f"{message} (see '{self.prog} --help')")
 
 
 # -- argument types ------------------------------------------------------------------------------
@@ -42,11 +42,28 @@ def _layout(text: str) -> tuple[int, int]:
     return (k, m)
 
 
+def _counting(minimum: int):
+    """An argparse type: an integer >= ``minimum``."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{value} is out of range: it must be >= {minimum}")
+        return value
+    parse.__name__ = f"integer >= {minimum}"
+    return parse
+
+
 def _int_list(text: str) -> list[int]:
     try:
-        return [int(x) for x in text.split(",") if x.strip()]
+        values = [int(x) for x in text.split(",") if x.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} must be integers separated by commas") from None
+    if not values or min(values) < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be integers >= 0 separated by commas")
+    return values
 
 
 def _float_pair(text: str) -> tuple[float, float]:
@@ -66,14 +83,14 @@ def _add_simulation_options(p, *, sweep=False) -> None:
     g.add_argument("--frequency", type=float, default=10.0, help="piston frequency f [Hz] (10)")
     g.add_argument("--partition-height", type=float, default=30.0, help="partition height h [mm] (30)")
     g.add_argument("--compartments", type=_layout, default=(2, 2), help="layout k x m (2x2)")
-    g.add_argument("--stop-drive-at", type=int, default=None,
+    g.add_argument("--stop-drive-at", type=_counting(0), default=None,
                    help="stop the pistons after this many periods (they rest at mean positions)")
     g = p.add_argument_group("grains")
     if sweep:
         g.add_argument("--grains", type=_int_list, required=True,
                        help="numbers of grains to sweep, e.g. 300,600,900")
     else:
-        g.add_argument("--grains", type=int, required=True, help="number of grains")
+        g.add_argument("--grains", type=_counting(1), required=True, help="number of grains")
     g.add_argument("--radius", type=float, default=0.5, help="grain radius [mm] (0.5)")
     g.add_argument("--restitution", type=float, default=0.9, help="grain-grain restitution (0.9)")
     g.add_argument("--wall-restitution", type=float, default=None,
@@ -82,11 +99,13 @@ def _add_simulation_options(p, *, sweep=False) -> None:
     g.add_argument("--fillings", type=_int_list, default=None,
                    help="grains per compartment at the start, e.g. 100,50,50,100")
     g = p.add_argument_group("run")
-    g.add_argument("--periods", type=int, required=True, help="number of drive periods")
-    g.add_argument("--engine", choices=("event", "soft"), default="event")
-    g.add_argument("--checkpoint-every", type=int, default=10,
+    g.add_argument("--periods", type=_counting(1), required=True, help="number of drive periods")
+    g.add_argument("--engine", choices=("event", "soft"), default="event",
+                   help="event: the event-driven hard-sphere engine (default); soft: the "
+                        "soft-sphere reference (about 500 times slower)")
+    g.add_argument("--checkpoint-every", type=_counting(0), default=10,
                    help="periods between checkpoints (10; 0: start and end only)")
-    g.add_argument("--snapshot-every", type=int, default=0,
+    g.add_argument("--snapshot-every", type=_counting(0), default=0,
                    help="periods between position snapshots (0: none)")
 
 
@@ -126,6 +145,8 @@ def cmd_run(a) -> int:
     params = _parameters(a)
     params["n_grains"] = a.grains
     sim = Simulation.from_parameters(params, seed=a.seed)
+    if a.seed is None:
+        print(f"seed {sim.seed} (repeat this run with --seed {sim.seed})")
     run = sim.run(a.periods, out=out, checkpoint_every=a.checkpoint_every,
                   snapshot_every=a.snapshot_every, progress=not a.quiet)
     print(f"{out}: {run.n_samples} periods, final fillings {run.fillings[-1].tolist()}, "
@@ -216,12 +237,28 @@ def cmd_flux(a) -> int:
     import numpy as np
     import reduced
     files = _run_files(a.files)
+    for f, path in zip(files[1:], a.files[1:]):
+        if f.container != files[0].container:
+            raise UserError(f"{path} is a run of another cell than {a.files[0]} "
+                            f"({_cell_text(f.container)} against {_cell_text(files[0].container)}): "
+                            "flux statistics pool runs of one cell only")
     stats = reduced.flux_statistics([f.run.fillings for f in files],
                                     [f.run.transitions for f in files])
     n, count, mean = stats.n_values, stats.n_observations, stats.mean_outflow
     print("# n  observations  <X_n>  p_n")
     for row in zip(n, count, mean, stats.escape_probability):
         print(f"{row[0]:d} {row[1]:d} {row[2]:.6g} {row[3]:.6g}")
+    test = stats.binomial_test()
+    print(f"# binomial test of X_n ~ B(n, p_n): {test.n_values.size} fillings seen >= 50 times, "
+          f"chi2 = {test.total_statistic:.4g} for {test.total_dof} dof, p = {test.total_pvalue:.3g}"
+          " (periods are correlated: a check of the law's shape, not a calibrated test)")
+    try:
+        C = reduced.estimate_flux_matrix([f.run.transitions for f in files])
+        print("# flux matrix C (c_ij: share of i's outflow found in j; +- multinomial error)")
+        for row, err in zip(C.matrix, C.standard_error):
+            print("# " + "  ".join(f"{c:+.4f} +- {e:.4f}" for c, e in zip(row, err)))
+    except ValueError as exc:
+        print(f"# flux matrix C: not estimated ({exc})")
     if a.fit:
         cell, grains = files[0].container, files[0].grains
         lam = min(cell.compartment_size) if hasattr(cell, "compartment_size") else cell.length
@@ -235,11 +272,37 @@ def cmd_flux(a) -> int:
                             "more periods or more fillings") from None
         values = {"kind": "paper", "c1": fit.c1, "c2": fit.c2, "p": fit.p,
                   "capacity": fit.capacity, "sigma_over_area": fit.sigma_over_area}
-        print("# fit of Eqs. (8)-(9): " + ", ".join(f"{k} = {v:.6g}" for k, v in values.items()
-                                                     if k != "kind"))
+        print("# fit of Eqs. (8)-(9), +- one standard error: " + ", ".join(
+            f"{k} = {values[k]:.6g} +- {fit.uncertainty[k]:.2g}" for k in ("c1", "c2", "p", "capacity"))
+            + f", sigma_over_area = {fit.sigma_over_area:.6g} (fixed)")
+        for warning in _fit_warnings(fit, n[ok]):
+            print(f"# warning: {warning}")
         if a.save_fit:
             Path(a.save_fit).write_text(json.dumps(values, indent=1))
     return 0
+
+
+def _fit_warnings(fit, n) -> list[str]:
+    """What makes a fit of Eqs. (8)-(9) untrustworthy: a parameter at the edge of the data or
+    of its bounds, or one its standard error does not resolve."""
+    out = []
+    if fit.capacity >= 0.98 * n.max():
+        out.append(f"capacity = {fit.capacity:.4g} sits at the largest filling measured "
+                   f"({n.max():d}): N_m is not determined by these runs (record fuller compartments)")
+    for k in ("c1", "c2", "p", "capacity"):
+        value, err = getattr(fit, k), fit.uncertainty[k]
+        if not math.isfinite(err) or err > abs(value):
+            out.append(f"{k} = {value:.3g} +- {err:.2g} is not resolved by these runs")
+        elif k in ("c1", "c2") and value < 1e-6:
+            out.append(f"{k} = {value:.2g} is degenerate (at its bound 0): the law has one term")
+    return out
+
+
+def _cell_text(container) -> str:
+    """A container in a few words (paper units)."""
+    k, m = getattr(container, "compartments", (1, 1))
+    width = getattr(container, "width", getattr(container, "length", math.nan))
+    return f"{type(container).__name__} {width / MM:g} mm, {k} x {m}"
 
 
 def _flux_from_args(a):
@@ -250,7 +313,11 @@ def _flux_from_args(a):
         check_finite(flux, a.n_range, label=f"--flux={a.flux!r}")
         return flux
     if a.fit:
-        values = json.loads(Path(a.fit).read_text())
+        try:
+            values = json.loads(Path(a.fit).read_text())
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            raise UserError(f"--fit={a.fit} is not a JSON flux fit (write one with "
+                            "'granular-demon flux RUN.h5 ... --fit --save-fit FIT.json')") from None
         if not isinstance(values, dict) or values.get("kind") != "paper":
             raise UserError(f"--fit={a.fit} is not a flux fit written by 'granular-demon flux'")
         keys = ("c1", "c2", "p", "capacity", "sigma_over_area")
@@ -312,7 +379,14 @@ def cmd_plot(a) -> int:
     from . import plot
     if a.kind == "diagram":
         import reduced
-        fig = reduced.BifurcationDiagram.load(a.files[0]).plot().figure
+        try:
+            diagram = reduced.BifurcationDiagram.load(a.files[0])
+        except (ValueError, KeyError, OSError) as exc:
+            if isinstance(exc, FileNotFoundError):
+                raise UserError(f"{a.files[0]}: no such diagram file") from None
+            raise UserError(f"{a.files[0]} is not a diagram file (expected the .npz that "
+                            "'granular-demon diagram --out' writes)") from None
+        fig = diagram.plot().figure
     elif a.kind == "fillings":
         fig = plot.fillings([rf.run for rf in _run_files(a.files)]).figure
     else:
@@ -354,38 +428,40 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="one simulation to a run file")
     _add_simulation_options(r)
-    r.add_argument("--seed", type=int, default=None, help="seed of the initial state")
+    r.add_argument("--seed", type=_counting(0), default=None,
+                   help="seed of the initial state (default: drawn, recorded and printed)")
     r.add_argument("--out", required=True, help="run file (.h5) to write")
     r.add_argument("--overwrite", action="store_true", help="replace an existing --out")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
 
     r = sub.add_parser("resume", help="continue a run file from its checkpoint")
-    r.add_argument("file")
-    r.add_argument("--periods", type=int, default=None,
+    r.add_argument("file", help="run file (.h5) written by 'run' or 'sweep'")
+    r.add_argument("--periods", type=_counting(1), default=None,
                    help="new total number of periods (extends a complete run)")
-    r.add_argument("--quiet", action="store_true")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_resume)
 
     r = sub.add_parser("info", help="what a run file holds")
-    r.add_argument("file")
+    r.add_argument("file", help="run file (.h5)")
     r.set_defaults(func=cmd_info)
 
     r = sub.add_parser("sweep", help="runs over numbers of grains and seeds")
     _add_simulation_options(r, sweep=True)
     r.add_argument("--seeds", type=_int_list, default=[1], help="seeds, e.g. 1,2,3")
     r.add_argument("--out-dir", required=True, help="folder of the run files")
-    r.add_argument("--workers", type=int, default=None, help="worker processes (all cores)")
+    r.add_argument("--workers", type=_counting(1), default=None,
+                   help="worker processes (default: all cores)")
     r.add_argument("--dask", default=None,
                    help="'local' for a local Dask cluster, or a scheduler address")
-    r.add_argument("--retries", type=int, default=1, help="retries of a failed run (1)")
+    r.add_argument("--retries", type=_counting(0), default=1, help="retries of a failed run (1)")
     r.add_argument("--vary", action="append", default=[], metavar="NAME=v1,v2",
                    help="also sweep a cell or grain option (paper units), e.g. restitution=0.8,0.9")
-    r.add_argument("--quiet", action="store_true")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_sweep)
 
     r = sub.add_parser("flux", help="flux statistics (and the paper's fit) from run files")
-    r.add_argument("files", nargs="+")
+    r.add_argument("files", nargs="+", help="run files (.h5) of one cell")
     r.add_argument("--fit", action="store_true", help="fit the paper's flux, Eqs. (8)-(9)")
     r.add_argument("--save-fit", default=None, help="JSON file for the fit (for 'diagram --fit')")
     r.set_defaults(func=cmd_flux)
@@ -395,7 +471,8 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--fit", default=None, help="flux fit (JSON) from 'granular-demon flux'")
     src.add_argument("--flux", default=None,
                      help="'paper' (default) or F as an expression in n, e.g. 'n*exp(-n/500)'")
-    r.add_argument("--compartments", type=_layout, default=(2, 2))
+    r.add_argument("--compartments", type=_layout, default=(2, 2),
+                   help="layout k x m of the compartments (2x2)")
     r.add_argument("--side", type=float, default=None,
                    help="flux share to a side neighbour, in [0, 1] (default: the paper's 0.46)")
     r.add_argument("--diagonal", type=float, default=None,
@@ -417,13 +494,13 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("animate", help="GIF of a run's snapshots (top and side views, fillings)")
     r.add_argument("file", help="run file written with --snapshot-every")
     r.add_argument("--out", default="run.gif", help="GIF file (default run.gif)")
-    r.add_argument("--fps", type=float, default=10.0, help="frames per second")
-    r.add_argument("--dpi", type=int, default=80)
+    r.add_argument("--fps", type=float, default=10.0, help="frames per second (10)")
+    r.add_argument("--dpi", type=_counting(10), default=80, help="resolution of the frames (80)")
     r.set_defaults(func=cmd_animate)
 
     r = sub.add_parser("xyz", help="export snapshots to extended XYZ (OVITO, ASE)")
-    r.add_argument("file")
-    r.add_argument("--out", required=True)
+    r.add_argument("file", help="run file (.h5) with snapshots")
+    r.add_argument("--out", required=True, help="XYZ file to write")
     r.set_defaults(func=cmd_xyz)
     return p
 

@@ -70,7 +70,8 @@ class Simulation:
     grains : Grains
         The grain parameters.
     seed : int or numpy.random.Generator, optional
-        Seed of the initial state.
+        Seed of the initial state; if omitted one is drawn from the operating system's entropy
+        and kept as :attr:`seed` (and in the run file), so that the run can be repeated.
     engine : {"event", "soft", "oracle"} or class
         "event" (default) is the event-driven hard-sphere engine, "soft" the soft-sphere
         reference, "oracle" the small pure-Python event-driven engine used in tests.
@@ -93,6 +94,8 @@ class Simulation:
             raise ValueError(f"grains={grains!r} must be an edmd.Grains")
         container.check_grains(grains)
         cls = _engine_class(engine)
+        if seed is None:   # draw one, so that every run can be repeated from its record
+            seed = int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> 1)
         self.container, self.grains, self.seed = container, grains, seed
         self.rng = np.random.default_rng(seed)
         n = grains.n_grains

@@ -187,8 +187,12 @@ def test_flux_and_diagram(swept, tmp_path):
     files = sorted(folder.glob("*.h5"))
     p = cli("flux", *files)
     assert p.stdout.startswith("# n  observations")
-    rows = [line.split() for line in p.stdout.splitlines()[1:]]
+    rows = [line.split() for line in p.stdout.splitlines()[1:] if not line.startswith("#")]
     assert sum(int(r[1]) for r in rows) == 4 * 3 * 4  # runs x periods x compartments
+    assert "# binomial test of X_n ~ B(n, p_n)" in p.stdout and "# flux matrix C" in p.stdout
+    p = cli("flux", *files, "--fit", check=False)     # 12 periods: a fit, with its warnings
+    assert ("+- one standard error" in p.stdout and "# warning:" in p.stdout) or \
+        "cannot be fitted" in p.stderr
     fit = tmp_path / "fit.json"
     fit.write_text('{"kind": "paper", "c1": 0.3, "c2": 0.05, "p": 0.2, "capacity": 100,'
                    ' "sigma_over_area": 0.0035}')
@@ -264,3 +268,36 @@ def test_animate(tmp_path):
     cli("run", "--grains", "40", "--periods", "1", "--seed", "1", "--out", str(plain))
     p = cli("animate", str(plain), "--out", str(tmp_path / "x.gif"), check=False)
     assert p.returncode == 2 and "snapshot" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_new_user_mistakes_name_the_option_or_file(tmp_path, reference):
+    # no subcommand: a hint of --help; a negative seed: the option and its range
+    p = cli(check=False)
+    assert p.returncode == 2 and "--help" in p.stderr
+    user_error("run", "--grains", "10", "--periods", "1", "--seed", "-1", "--out", tmp_path / "a.h5",
+               match="argument --seed: -1 is out of range: it must be >= 0", in_process=True)
+    # a run file where a diagram file is expected, a text file where a fit is expected
+    user_error("plot", "diagram", reference, "--out", tmp_path / "d.png",
+               match="is not a diagram file", in_process=True)
+    notes = tmp_path / "notes.txt"
+    notes.write_text("not json\n")
+    user_error("diagram", "--fit", notes, match="is not a JSON flux fit", in_process=True)
+
+
+def test_flux_refuses_runs_of_different_cells(tmp_path, reference):
+    other = tmp_path / "row.h5"
+    cli("run", "--grains", "40", "--periods", "2", "--seed", "1", "--compartments", "1x3",
+        "--out", other, "--quiet")
+    user_error("flux", reference, other, match="is a run of another cell", in_process=True)
+
+
+def test_a_run_without_seed_records_and_prints_the_one_it_drew(tmp_path):
+    p = cli("run", "--grains", "20", "--periods", "1", "--out", tmp_path / "r.h5", "--quiet")
+    seed = int(p.stdout.split()[1])
+    assert f"--seed {seed}" in p.stdout and read_run_file(tmp_path / "r.h5").seed == seed
+    again = subprocess.run([sys.executable, "-m", "edmd", "run", "--grains", "20", "--periods", "1",
+                            "--seed", str(seed), "--out", str(tmp_path / "s.h5"), "--quiet"],
+                           capture_output=True, text=True, timeout=300)    # python -m edmd works
+    assert again.returncode == 0, again.stderr
+    np.testing.assert_array_equal(edmd.load(tmp_path / "s.h5").fillings,
+                                  edmd.load(tmp_path / "r.h5").fillings)

@@ -1,6 +1,7 @@
 """The ``granular-demon`` command line: paper units (mm, Hz, periods) here, SI inside.
 
-Subcommands: ``run``, ``resume``, ``info``, ``sweep``, ``flux``, ``diagram``, ``plot``, ``xyz``.
+Subcommands: ``run``, ``resume``, ``info``, ``sweep``, ``flux``, ``diagram``, ``plot``,
+``animate``, ``xyz``, ``compile``.
 A user mistake (a value out of range, a missing or unwritable file) prints one line
 ``granular-demon: error: ...`` and exits with code 2, without a traceback.
 
@@ -410,6 +411,12 @@ def cmd_animate(a) -> int:
     return 0
 
 
+def cmd_compile(a) -> int:
+    from .warmup import compile_all
+    compile_all()
+    return 0
+
+
 def cmd_xyz(a) -> int:
     from .io import export_xyz
     n = export_xyz(a.file, a.out)
@@ -497,6 +504,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--fps", type=float, default=10.0, help="frames per second (10)")
     r.add_argument("--dpi", type=_counting(10), default=80, help="resolution of the frames (80)")
     r.set_defaults(func=cmd_animate)
+
+    r = sub.add_parser("compile", help="compile the engines now (else the first run does, "
+                       "about a minute once per machine)")
+    r.set_defaults(func=cmd_compile)
 
     r = sub.add_parser("xyz", help="export snapshots to extended XYZ (OVITO, ASE)")
     r.add_argument("file", help="run file (.h5) with snapshots")

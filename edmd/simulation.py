@@ -12,6 +12,7 @@ from .geometry import PeriodicBox, SpaceGrainsCell
 from .initial import random_positions, random_velocities
 from .params import INERTIA_FACTOR, Grains
 from .run import Run, transition_counts
+from .warmup import prepare
 
 
 def _engine_class(engine):
@@ -110,6 +111,7 @@ class Simulation:
                 raise ValueError(f"{name} has shape {np.shape(arr)}: it must be ({n}, 3)")
         self.engine_options = dict(engine_options or {})
         self.initial_fillings = None if fillings is None else tuple(int(x) for x in fillings)
+        prepare(cls)   # compile time (first use) stays out of the run's rates
         self.engine = cls(container, grains, positions, velocities, angular_velocities,
                           time=time, **self.engine_options)
 
@@ -147,6 +149,7 @@ class Simulation:
         sim.rng = generator_from_state(c.rng_state)
         sim.engine_options = dict(rf.engine_options)
         sim.initial_fillings = rf.initial_fillings
+        prepare(_engine_class(c.engine))
         try:
             sim.engine = _engine_class(c.engine)(rf.container, rf.grains, **c.state,
                                                  **sim.engine_options)

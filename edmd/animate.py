@@ -16,9 +16,11 @@ PosixPath('run.gif')
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from .geometry import PeriodicBox
 
@@ -52,7 +54,7 @@ def _frame_indices(frames, n_frames: int) -> list:
 
 
 def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: int = 80,
-            title: str | None = None) -> Path:
+            title: str | None = None, progress: bool | None = None) -> Path:
     """Write a GIF of a recorded run: top and side views of the cell beside the fillings.
 
     Parameters
@@ -70,6 +72,8 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
         Resolution of the frames (the figure is 10 x 4.2 inches).
     title : str, optional
         Title above the frames (default: N and the time of each frame in periods).
+    progress : bool, optional
+        A progress bar over the frames (default: when standard error is a terminal).
 
     Returns
     -------
@@ -160,8 +164,10 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
 
         writer = PillowWriter(fps=fps)
         out.parent.mkdir(parents=True, exist_ok=True)
+        if progress is None:
+            progress = sys.stderr.isatty()
         with writer.saving(fig, str(out), dpi):
-            for i in idx:
+            for i in tqdm(idx, unit="frame", disable=not progress, desc=out.name):
                 pos, t = snaps.position[i], float(snaps.time[i])
                 comp = cell.compartment_of(pos)
                 face = colours[comp]

@@ -407,7 +407,7 @@ def cmd_animate(a) -> int:
     import matplotlib
     matplotlib.use("Agg")
     from .animate import animate
-    print(f"wrote {animate(a.file, a.out, fps=a.fps, dpi=a.dpi)}")
+    print(f"wrote {animate(a.file, a.out, fps=a.fps, dpi=a.dpi, progress=not a.quiet)}")
     return 0
 
 
@@ -503,6 +503,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default="run.gif", help="GIF file (default run.gif)")
     r.add_argument("--fps", type=float, default=10.0, help="frames per second (10)")
     r.add_argument("--dpi", type=_counting(10), default=80, help="resolution of the frames (80)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_animate)
 
     r = sub.add_parser("compile", help="compile the engines now (else the first run does, "

@@ -167,11 +167,18 @@ def summarise_point(point, records: dict, onset_fn) -> dict:
         return out
     major, per_n, thresholds = _diagram(cells)
     out.update(thresholds, regimes=major)
+    grid = np.array(sorted(major), dtype=float)
+    for key, mid in thresholds.items():     # a threshold is a midpoint: its error, half a step
+        if np.isfinite(mid):
+            out[f"{key}_err"] = float((grid[grid > mid].min() - grid[grid < mid].max()) / 2)
     out["shares"] = {n: [final_shares(c).round(3).tolist() for c in cells if c["n_grains"] == n]
                      for n in sorted(per_n)}
     at = [c for c in cells if c["n_grains"] == PAIR_N]
     if at:
-        out["depth_4200"] = float(np.mean([np.sort(final_shares(c))[-2:].mean() for c in at]))
+        depth = [np.sort(final_shares(c))[-2:].mean() for c in at]
+        out["depth_4200"] = float(np.mean(depth))
+        if len(depth) > 1:
+            out["depth_4200_err"] = float(np.std(depth, ddof=1) / math.sqrt(len(depth)))
         kinds = [pair_kind(final_shares(c)) for c in at if regime(final_shares(c)) == "two traps"]
         out["pairs_4200"] = dict(Counter(kinds))
         out["seeds_4200"] = len(at)
@@ -246,7 +253,15 @@ def table_markdown(summaries) -> str:
     return "\n".join(lines)
 
 
-def plot_map(summaries, ax=None):
+def _error(summary, key) -> float:
+    """The error bar of an observable: half its bracket (N_c1) or its standard error."""
+    if key == "N_c1" and "N_c1_bracket" in summary:
+        lo, hi = summary["N_c1_bracket"]
+        return (hi - lo) / 2
+    return summary.get(f"{key}_err", math.nan)
+
+
+def plot_map(summaries):
     """Thresholds, shares and N_m against eps, one line per mu; the paper's values dashed.
     Returns the figure."""
     import matplotlib.pyplot as plt
@@ -260,11 +275,13 @@ def plot_map(summaries, ax=None):
     mus = sorted({s["point"]["friction"] for s in base})
     colors = plt.cm.viridis(np.linspace(0, 0.9, max(len(mus), 1)))
     for ax, (key, title, paper) in zip(axes.flat, panels):
-        for mu, col in zip(mus, colors):
-            pts = sorted((s["point"]["restitution"], s.get(key, math.nan)) for s in base
-                         if s["point"]["friction"] == mu)
-            x, y = np.array(pts, dtype=float).T
-            ax.plot(x, y, "o-", color=col, label=f"mu = {mu:g}")
+        for k, (mu, col) in enumerate(zip(mus, colors)):
+            pts = sorted((s["point"]["restitution"], s.get(key, math.nan), _error(s, key))
+                         for s in base if s["point"]["friction"] == mu)
+            x, y, e = np.array(pts, dtype=float).T
+            # a small shift in eps per mu keeps the error bars apart
+            ax.errorbar(x + (k - len(mus) / 2) * 0.003, y, yerr=e, fmt="o-", ms=4, capsize=2,
+                        color=col, label=f"mu = {mu:g}")
         ax.axhline(paper, color="k", ls="--", lw=1, label="paper")
         ax.set_title(title, fontsize="medium")
     for ax in axes[-1]:

@@ -1,0 +1,108 @@
+"""The calibration map: its records, score, pair kinds and summaries; the quick map (slow)."""
+import json
+
+import numpy as np
+import pytest
+
+from paper_checks import calibrate
+from paper_checks._common import ONE_COMPARTMENT, Context
+from paper_checks._map_runs import MapRun, compute, load_record, record_path
+
+
+def test_pair_kinds_of_the_2x2_cell():
+    assert calibrate.pair_kind([0.45, 0.05, 0.05, 0.45]) == "diagonal"
+    assert calibrate.pair_kind([0.05, 0.45, 0.45, 0.05]) == "diagonal"
+    assert calibrate.pair_kind([0.45, 0.45, 0.05, 0.05]) == "side-x"   # across x = Lambda/2
+    assert calibrate.pair_kind([0.05, 0.05, 0.45, 0.45]) == "side-x"
+    assert calibrate.pair_kind([0.45, 0.05, 0.45, 0.05]) == "side-y"   # across y = Lambda/2
+
+
+def test_score_is_zero_at_the_paper_and_caps_what_is_missing():
+    paper = {key: value for key, (value, _, _) in calibrate.SCORE.items()}
+    assert calibrate.score(paper) == 0.0
+    one_tolerance_off = {**paper, "N_2": paper["N_2"] + calibrate.SCORE["N_2"][1]}
+    assert calibrate.score(one_tolerance_off) == pytest.approx(1.0)
+    cap = calibrate.SCORE_CAP ** 2
+    assert calibrate.score({**paper, "N_4": float("nan")}) == pytest.approx(cap)
+    assert calibrate.score({**paper, "N_4": 1e9}) == pytest.approx(cap)
+    weights = sum(w for _, _, w in calibrate.SCORE.values())
+    assert calibrate.score({}) == pytest.approx(weights * cap)
+
+
+def test_map_has_every_point_and_stage():
+    runs = calibrate.map_runs(calibrate.base_points())
+    points = {tuple((k, v) for k, v in r.parameters if k in ("restitution", "friction")) for r in runs}
+    assert len(points) == len(calibrate.EPS_GRID) * len(calibrate.MU_GRID)
+    cells = [r for r in runs if r.kind == "cell"]
+    assert len({r.n_grains for r in cells}) >= 12 and min(r.n_grains for r in cells) >= 400
+    assert max(r.n_grains for r in cells) <= 10000
+    assert {r.stage for r in runs} == {0, 1, 2, 3, 4}
+    assert len({r.name for r in runs}) == len(runs)        # one record file per run
+
+
+def test_records_are_reused_only_for_the_same_parameters(tmp_path):
+    point = calibrate.grain_point(0.9, 0.3)
+    onset = calibrate._cell(point, 60, 1, 0, ONE_COMPARTMENT, 3, "onset")
+    cell = calibrate._cell(point, 40, 1, 1, periods=3)
+    said = []
+    assert compute([onset, cell], tmp_path, jobs=1, echo=said.append) == 2
+    rec = load_record(tmp_path, cell)
+    assert rec["fillings"].shape == (4, 4) and np.all(rec["fillings"].sum(axis=1) == 40)
+    assert load_record(tmp_path, onset)["hist"].shape == (3, 4, 25)
+    assert compute([onset, cell], tmp_path, jobs=1, echo=said.append) == 0   # a rerun skips
+    assert not list(tmp_path.glob("*.h5"))                                   # only records stay
+    # a record whose parameters differ from the run's is not read (and is redone)
+    other = MapRun(cell.kind, cell.parameters, 2, cell.n_periods, cell.stage)
+    record_path(tmp_path, other).write_bytes(record_path(tmp_path, cell).read_bytes())
+    assert load_record(tmp_path, other) is None
+
+
+def _synthetic_cell_record(n, shares, seed, n_periods=60):
+    """A record of a run whose fillings sit at ``shares`` with a few grains hopping."""
+    rng = np.random.default_rng(seed)
+    fill = np.round(np.asarray(shares) * n).astype(int)
+    fill[0] += n - fill.sum()
+    fills, trans = [fill.copy()], []
+    for _ in range(n_periods):
+        t = np.diag(fill).astype(int)
+        for i in range(4):
+            for j in range(4):
+                if i != j and fill[i] > 10:
+                    k = rng.binomial(5, 0.5)
+                    t[i, j] += k
+                    t[i, i] -= k
+        t = np.maximum(t, 0)
+        fill = t.sum(axis=0)
+        fills.append(fill.copy())
+        trans.append(t)
+    return {"fillings": np.array(fills), "transitions": np.array(trans), "stats": {}}
+
+
+def test_summary_of_a_point_names_its_regimes_thresholds_and_pairs():
+    point = calibrate.grain_point(0.9, 0.3)
+    shares = {400: [0.25] * 4, 800: [0.25] * 4, 2000: [0.85, 0.05, 0.05, 0.05],
+              2800: [0.85, 0.05, 0.05, 0.05], 4200: [0.45, 0.05, 0.05, 0.45],
+              6000: [0.45, 0.45, 0.05, 0.05], 7500: [0.25] * 4}
+    records = {calibrate._cell(point, n, 1, 1): _synthetic_cell_record(n, s, n)
+               for n, s in shares.items()}
+    summary = calibrate.summarise_point(point, records, lambda onsets: {})
+    assert summary["regimes"][400] == "homogeneous" and summary["regimes"][2000] == "one trap"
+    assert summary["N_first"] == 1400 and summary["N_first_err"] == 600
+    assert summary["N_2"] == 3500 and summary["N_4"] == 6750
+    assert summary["pairs_4200"] == {"diagonal": 1}
+    assert summary["depth_4200"] == pytest.approx(0.45, abs=0.02)
+    assert np.isfinite(summary["score"])
+    json.dumps(summary, default=calibrate._json)     # the summary file can be written
+
+
+@pytest.mark.slow
+def test_quick_map(tmp_path):
+    """The quick map (2 grain points, 60 periods): records, table, figure, criterion rows."""
+    ctx = Context(out=tmp_path, quick=True, jobs=2)
+    rows = calibrate.run(ctx)
+    bad = [r.line() for r in rows if not r.passed]
+    assert not bad, bad
+    assert (tmp_path / "calibrate.png").stat().st_size > 0
+    assert "| paper |" in (tmp_path / "calibrate_table.md").read_text()
+    ctx.cached = True
+    assert [r.line() for r in calibrate.run(ctx)] == [r.line() for r in rows]   # from the records

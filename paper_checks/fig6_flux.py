@@ -65,10 +65,18 @@ def run(ctx: Context) -> list[Check]:
     bt = stats.binomial_test(min_observations=50)
     med = pooled_dispersion(stats, width=25 if ctx.quick else 50)
     # "roughly binomial": the variance of X_n has the binomial order of magnitude; the index
-    # var / (n p (1-p)) within a factor 2 of 1 (correlated departures of a cluster widen it)
-    rows.append(Check("fig6_flux", "dispersion sum (X - n p)^2 / sum n p (1-p), bins of n", med, 1.0,
-                      "0.5-2 (roughly binomial)", verdict(0.5 <= med <= 2.0),
-                      note=repr(bt).replace("|", "/")[:120]))
+    # var / (n p (1-p)) within a factor 2 of 1 (correlated departures of a cluster widen it).
+    # Asserted on the full runs only: the quick runs are the first 50 periods after a uniform
+    # start, when rough grains gather into clusters together (calibration map, eps = 0.9,
+    # mu = 0.3, N = 7500: 8.9 over periods 1-50, 0.96 over periods 600-1200; smooth: 2.0, 1.08)
+    quantity = "dispersion sum (X - n p)^2 / sum n p (1-p), bins of n"
+    note = repr(bt).replace("|", "/")[:120]
+    if ctx.quick:
+        rows.append(Check("fig6_flux", quantity, med, 1.0, "info (quick: the first 50 periods, a "
+                          "transient)", "INFO", note=note))
+    else:
+        rows.append(Check("fig6_flux", quantity, med, 1.0, "0.5-2 (roughly binomial)",
+                          verdict(0.5 <= med <= 2.0), note=note))
     u = F.uncertainty or {}
     phi = F.capacity * GRAIN_VOLUME / COMPARTMENT_VOLUME
     note = (f"C1={F.c1:.3g} C2={F.c2:.3g} p={F.p:.3g} +-{u.get('p', float('nan')):.2g}; "

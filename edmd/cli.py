@@ -16,6 +16,7 @@ Examples
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -130,6 +131,24 @@ def _parameters(a) -> dict:
     return params
 
 
+#: Cell and grain options given in mm: SI field name -> option.
+_MM_OPTIONS = {"width": "width", "depth": "depth", "piston_distance": "piston-distance",
+               "amplitude": "amplitude", "partition_height": "partition-height", "radius": "radius"}
+
+
+@contextlib.contextmanager
+def _in_paper_units(a):
+    """Quote an out-of-range cell or grain value as the user typed it (mm) before the SI text."""
+    try:
+        yield
+    except ValueError as exc:
+        field = str(exc).split("=", 1)[0]
+        if field in _MM_OPTIONS and getattr(a, field, None) is not None:
+            raise UserError(f"--{_MM_OPTIONS[field]}={getattr(a, field):g} mm is out of range "
+                            f"({exc})") from None
+        raise
+
+
 def _check_new_file(path: Path, overwrite: bool) -> None:
     if path.exists() and not overwrite:
         raise UserError(f"--out={path} exists: resume it with 'granular-demon resume {path}' "
@@ -145,7 +164,8 @@ def cmd_run(a) -> int:
     _check_new_file(out, a.overwrite)
     params = _parameters(a)
     params["n_grains"] = a.grains
-    sim = Simulation.from_parameters(params, seed=a.seed)
+    with _in_paper_units(a):
+        sim = Simulation.from_parameters(params, seed=a.seed)
     if a.seed is None:
         print(f"seed {sim.seed} (repeat this run with --seed {sim.seed})")
     run = sim.run(a.periods, out=out, checkpoint_every=a.checkpoint_every,
@@ -201,6 +221,11 @@ def cmd_sweep(a) -> int:
     from .sweep import sweep
     params = _parameters(a)
     vary = {"n_grains": a.grains, **_vary(a.vary)}
+    from .simulation import split_parameters
+    with _in_paper_units(a):   # every run's parameters checked before the sweep starts
+        for n in a.grains:
+            container, grains, *_ = split_parameters({**params, "n_grains": n})
+            container.check_grains(grains)
     executor = client = None
     if a.dask is not None:
         from dask.distributed import Client, LocalCluster

@@ -19,22 +19,40 @@ def compartment_colours(n_compartments: int) -> list:
     return [cmap(c % cmap.N) for c in range(n_compartments)]
 
 
-def fillings(runs, ax=None):
-    """Fillings n_i against t / T of one or several runs; returns the Axes."""
+def fillings(runs, ax=None, *, labels=None, reference: bool = True):
+    """Fillings n_i against t / T of one or several runs; returns the Axes.
+
+    Colours are compartments; several runs are told apart by their line style (and
+    ``labels``, default "run 1", "run 2", ... or the runs' seeds). With ``reference`` a dotted
+    line marks N / K, the filling of a homogeneous state.
+    """
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
     runs = [runs] if hasattr(runs, "fillings") else list(runs)
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 3.5))
     colours = compartment_colours(runs[0].n_compartments)
+    styles = ("-", "--", ":", "-.")
+    if labels is None:
+        seeds = [run.metadata.get("seed") for run in runs]
+        labels = ([f"seed {s}" for s in seeds] if None not in seeds and len(set(seeds)) == len(runs)
+                  else [f"run {r + 1}" for r in range(len(runs))])
     for r, run in enumerate(runs):
         period = run.metadata.get("period")
         x = run.times / period if period else run.times
         for c in range(run.n_compartments):
-            ax.plot(x, run.fillings[:, c], lw=1, color=colours[c], alpha=1.0 if r == 0 else 0.5,
+            ax.plot(x, run.fillings[:, c], lw=1, color=colours[c], ls=styles[r % len(styles)],
                     label=f"n{c + 1}" if r == 0 else None)
+        if reference and r == 0:
+            ax.axhline(run.n_grains / run.n_compartments, color="0.5", lw=0.8, ls=":",
+                       label=f"N/K = {run.n_grains / run.n_compartments:g}")
+    handles, _ = ax.get_legend_handles_labels()
+    if len(runs) > 1:
+        handles += [Line2D([], [], color="k", lw=1, ls=styles[r % len(styles)], label=labels[r])
+                    for r in range(len(runs))]
     ax.set_xlabel("t / T" if runs[0].metadata.get("period") else "t [s]")
     ax.set_ylabel("grains in compartment")
-    ax.legend(loc="best", fontsize="small", ncol=2)
+    ax.legend(handles=handles, loc="best", fontsize="small", ncol=2)
     return ax
 
 
@@ -73,8 +91,8 @@ def topview(positions, container, radius, fig=None, title=None):
     positions = np.asarray(positions)
     (k, m) = container.compartments
     K = k * m
-    if fig is None:
-        fig = plt.figure(figsize=(2.6 * k, 2.6 * m))
+    if fig is None:   # constrained: titles never run into the ticks of the row above
+        fig = plt.figure(figsize=(2.6 * k, 2.6 * m + 0.3), layout="constrained")
     axes = np.array(fig.subplots(m, k, squeeze=False))
     comp = container.compartment_of(positions)
     colours = compartment_colours(K)

@@ -71,16 +71,8 @@ class Run:
         from .io import load
         return load(path)
 
-    def plot(self, ax=None, periods=True):
-        """Fillings against time (in periods if ``periods``); returns the Axes."""
-        import matplotlib.pyplot as plt
-        if ax is None:
-            _, ax = plt.subplots(figsize=(6, 3.5))
-        period = self.metadata.get("period")
-        x = self.times / period if (periods and period) else self.times
-        for c in range(self.n_compartments):
-            ax.plot(x, self.fillings[:, c], lw=1, label=f"n{c + 1}")
-        ax.set_xlabel("t / T" if (periods and period) else "t [s]")
-        ax.set_ylabel("grains in compartment")
-        ax.legend(loc="best", fontsize="small", ncol=2)
-        return ax
+    def plot(self, ax=None):
+        """Fillings against t / T with the homogeneous filling N / K (:func:`edmd.plot.fillings`);
+        returns the Axes."""
+        from .plot import fillings
+        return fillings(self, ax)

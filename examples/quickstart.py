@@ -1,10 +1,13 @@
 """Quick start: grains in the paper's four-compartment SpaceGrains cell, and a figure.
 
-    python examples/quickstart.py [--grains 2000] [--periods 100] [--out quickstart.png]
+    python examples/quickstart.py [--grains 2000] [--periods 600] [--out quickstart.png]
 
 Runs the event-driven engine on the paper's cell (30 x 30 mm, L = 50 mm, A = 5 mm, f = 10 Hz,
-partitions 30 mm high), prints what happened and writes the fillings of the four
-compartments against time beside a top view of the grains (coloured by compartment).
+partitions 30 mm high) with the grains that reproduce the paper (``edmd.Grains.paper``: eps,
+mu from the calibration map), prints what happened and writes the fillings of the four
+compartments against time beside a top view of the grains (coloured by compartment). With
+2000 grains the demon shows within a few hundred periods: one compartment gathers most of the
+grains while the other three empty (about 10 s after the first compile).
 """
 import argparse
 
@@ -19,13 +22,13 @@ import edmd  # noqa: E402
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--grains", type=int, default=2000)
-    ap.add_argument("--periods", type=int, default=100)
+    ap.add_argument("--periods", type=int, default=600)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", default="quickstart.png")
     args = ap.parse_args(argv)
 
     cell = edmd.SpaceGrainsCell()                      # the paper's cell, SI units
-    grains = edmd.Grains(n_grains=args.grains)         # R = 0.5 mm, eps = 0.9
+    grains = edmd.Grains.paper(args.grains)            # R = 0.5 mm, the paper's eps and mu
     sim = edmd.Simulation(cell, grains, seed=args.seed)
     run = sim.run(n_periods=args.periods)
     print(run)
@@ -33,7 +36,8 @@ def main(argv=None):
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4), gridspec_kw={"width_ratios": [2, 1]})
     run.plot(ax=ax1)
-    ax1.set_title(f"N = {args.grains}: grains per compartment")
+    ax1.set_title(f"N = {args.grains}, eps = {grains.restitution:g}, mu = {grains.friction:g}: "
+                  "grains per compartment")
     pos, comp = sim.positions * 1e3, sim.compartments()
     ax2.scatter(pos[:, 0], pos[:, 1], c=comp, s=2, cmap="tab10", vmin=0, vmax=9)
     lx, ly = (e * 1e3 for e in cell.extent)

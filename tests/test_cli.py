@@ -112,10 +112,10 @@ def test_wrong_inputs(tmp_path):
     user_error("info", tmp_path / "missing.h5", match="no such run file")
     user_error("bogus", match="invalid choice")
     for args, match in [
-        (["--amplitude", "30", "--out", tmp_path / "a.h5"], "amplitude=0.03 is out of range"),
+        (["--amplitude", "30", "--out", tmp_path / "a.h5"], "--amplitude=30 mm is out of range"),
         (["--compartments", "2y2", "--out", tmp_path / "a.h5"], "2x2"),
         (["--fillings", "1,2", "--out", tmp_path / "a.h5"], "fillings"),
-        (["--grains", "many", "--out", tmp_path / "a.h5"], "invalid int value"),
+        (["--grains", "many", "--out", tmp_path / "a.h5"], "'many' is not an integer"),
         (["--grains", "100000", "--out", tmp_path / "a.h5"], "n_grains=100000 is out of range"),
         (["--out", tmp_path / "nofolder" / "a.h5"], "does not exist"),
         ([], "--out"),

@@ -38,8 +38,11 @@ def test_snapshot3d_colours_by_compartment(record):
 
 
 def test_fillings_and_cell_picture(record, tmp_path):
-    ax = plot.fillings([record.run, record.run])
-    assert len(ax.lines) == 8
+    ax = plot.fillings([record.run, record.run], labels=["first", "second"])
+    assert len(ax.lines) == 8 + 1                       # 2 runs x 4 compartments, and N/K
+    assert {line.get_linestyle() for line in ax.lines[:8]} == {"-", "--"}   # runs told apart
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "first" in legend and "second" in legend and any(t.startswith("N/K") for t in legend)
     fig = plot.cell_picture(*plot.frame(record)[:1], record.container, record.grains.radius)
     fig.savefig(tmp_path / "cell.pdf")
     assert (tmp_path / "cell.pdf").stat().st_size > 0

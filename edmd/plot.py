@@ -43,9 +43,9 @@ def fillings(runs, ax=None, *, labels=None, reference: bool = True):
         for c in range(run.n_compartments):
             ax.plot(x, run.fillings[:, c], lw=1, color=colours[c], ls=styles[r % len(styles)],
                     label=f"n{c + 1}" if r == 0 else None)
-        if reference and r == 0:
-            ax.axhline(run.n_grains / run.n_compartments, color="0.5", lw=0.8, ls=":",
-                       label=f"N/K = {run.n_grains / run.n_compartments:g}")
+    if reference:
+        level = runs[0].n_grains / runs[0].n_compartments
+        ax.axhline(level, color="0.5", lw=0.8, ls=":", label=f"N/K = {level:g}")
     handles, _ = ax.get_legend_handles_labels()
     if len(runs) > 1:
         handles += [Line2D([], [], color="k", lw=1, ls=styles[r % len(styles)], label=labels[r])

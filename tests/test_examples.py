@@ -41,8 +41,7 @@ def test_out_flag_and_fit_file_chain(tmp_path):
     """measure_flux --save-fit feeds diagram_from_flux --fit; --out names the figure."""
     run_example("measure_flux.py", ["--quick", "--save-fit", "fit.json", "--out", "a.png"],
                 tmp_path)
-    if not (tmp_path / "fit.json").exists():
-        pytest.skip("the quick fit did not converge on these few fillings")
+    assert (tmp_path / "fit.json").exists(), "the quick fit wrote no fit file"
     run_example("diagram_from_flux.py", ["--quick", "--fit", "fit.json", "--out", "b.png"],
                 tmp_path)
     assert (tmp_path / "a.png").stat().st_size > 0 and (tmp_path / "b.png").stat().st_size > 0

@@ -66,8 +66,7 @@ def test_rough_collision_walton(v1, v2, w1, w2, nraw, eps, mu, beta0):
     w2 = np.multiply(w2, 1e3)
     pos = np.array([np.zeros(3), 2 * R * n]) + np.array([0.3, -0.2, 0.1])
     done, vel, omega = _collide(v1, v2, w1, w2, n, eps, mu, beta0)
-    if not done:
-        return
+    assume(done)       # receding pairs do not collide (tested in the smooth case)
     np.testing.assert_allclose(vel.sum(axis=0), np.add(v1, v2), atol=1e-12)
     l0 = _angular_momentum(pos, np.array([v1, v2], float), np.array([w1, w2]))
     l1 = _angular_momentum(pos, vel, omega)
@@ -150,8 +149,7 @@ def test_piston_root_never_missed(z0, vz, side, t_from):
     t_max = t_from + 0.15
     zb, zt = CELL.piston_positions(t_from)
     z_from = z0 + vz * t_from
-    if not (zb + R < z_from < zt - R):
-        return
+    assume(zb + R < z_from < zt - R)
     expected = _first_root_brute_force(z0, vz, side, t_from, t_max)
     t = t_from
     found = False

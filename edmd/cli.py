@@ -261,6 +261,7 @@ def _run_files(paths) -> list:
 
 def cmd_flux(a) -> int:
     import numpy as np
+
     import reduced
     files = _run_files(a.files)
     for f, path in zip(files[1:], a.files[1:]):

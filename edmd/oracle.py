@@ -13,10 +13,10 @@ import math
 import numpy as np
 from sortedcontainers import SortedList
 
-from . import physics as ph
-from .event_engine import StalledRunError, kernel_params, _counter_dict
 from . import _event_kernel as k
+from . import physics as ph
 from .engine import LazyEngine
+from .event_engine import StalledRunError, _counter_dict, kernel_params
 
 
 class OracleEngine(LazyEngine):

@@ -29,7 +29,8 @@ Decisions (the paper leaves them open):
   (q = 2/5) while the normal force is repulsive, so the largest tangential restitution is
   ``beta0 = -exp(-(1 + 1/q) k_t t_+ / m_eff)`` in (-1, 0) (t_+ the repulsive part of the
   contact, :func:`repulsive_duration`): it reaches 0 only for an infinite k_t and is never
-  positive (:func:`sticking_tangential_restitution`, :func:`tangential_stiffness_for`). While the bound holds throughout (sliding), the outcome
+  positive (:func:`sticking_tangential_restitution`, :func:`tangential_stiffness_for`).
+  While the bound holds throughout (sliding), the outcome
   is Walton's sliding branch. The default k_t makes the sticking relaxation time a tenth of the
   pair contact duration (beta0 = -exp(-9.8) = -6e-5 for pairs and -1e-3 for walls with
   eps = 0.9: practically 0, so the hard engine's mapped beta0 is 0 for both).

@@ -26,8 +26,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import edmd  # noqa: E402
-from edmd import plot  # noqa: E402
 import reduced  # noqa: E402
+from edmd import plot  # noqa: E402
 
 
 def main(argv=None):

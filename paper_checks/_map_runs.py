@@ -10,7 +10,8 @@ Two kinds of run, both of plain SI parameters:
   0, pi/2, pi, 3 pi/2 of every period: the KS statistic D and the centre of mass of the heights
   between the pistons, the histogram of those heights, the summed squared speeds in each height
   bin (per block of ``KE_BLOCK`` periods), so that any clustering criterion can be computed
-  afterwards from the profiles, and the engine's cumulative counters after each period. Short runs: an interrupted one starts again.
+  afterwards from the profiles, and the engine's cumulative counters after each period. Short
+  runs: an interrupted one starts again.
 
 A record holds the parameters it was made with (JSON) and is read only if they match, so a
 changed map never reuses a run of other parameters. A rerun skips every finished record.

@@ -145,6 +145,7 @@ def _diagram(cell_runs):
 def _flux_shares(cell_runs):
     """Mean side and diagonal shares of the pooled C, with run-to-run standard errors."""
     import reduced
+
     from .eq10_flux_matrix import shares
     pooled = shares(reduced.estimate_flux_matrix([r["transitions"] for r in cell_runs]))
     per_run = np.array([shares(reduced.estimate_flux_matrix(r["transitions"])) for r in cell_runs])

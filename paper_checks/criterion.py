@@ -133,9 +133,11 @@ def run(ctx: Context) -> list[Check]:
         grid = sorted(frac)
         ax2.plot(grid, [frac[n] for n in grid], "o-", label=f"eps={cfg['eps']}")
         for r in res:
-            rows.append(Check("criterion", f"D (max over 4 phases, last third) eps={cfg['eps']} N={r['n']} seed={r['seed']}",
+            rows.append(Check("criterion", f"D (max over 4 phases, last third) eps={cfg['eps']} "
+                              f"N={r['n']} seed={r['seed']}",
                               r["D_tail"], "-", "info", "INFO",
-                              note=f"clustered={r['clustered']}, D at phase 0 {r['D0_tail']:.3f}, largest |<z>|/gap {r['absz_tail']:.3f}"))
+                              note=f"clustered={r['clustered']}, D at phase 0 {r['D0_tail']:.3f}, "
+                                   f"largest |<z>|/gap {r['absz_tail']:.3f}"))
         if tag == "main":
             if ctx.quick:
                 lo, hi = min(cfg["grid"]), max(cfg["grid"])

@@ -27,6 +27,7 @@ def shares(C):
 
 def run(ctx: Context) -> list[Check]:
     import matplotlib.pyplot as plt
+
     import reduced
     est = measured_matrix(ctx)
     C = np.asarray(est)

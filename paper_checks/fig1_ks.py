@@ -5,7 +5,8 @@ does not give. We use the plain (unpartitioned) cell of one compartment, 15 x 15
 A = 5 mm, f = 10 Hz, eps = 0.9, with N = 1500, well above its clustering onset (criterion:
 about 950), so that a dynamical cluster exists while driven. Positions are sampled four times a
 period (phases 0, pi/2, pi, 3pi/2); D is the raw KS statistic of the heights between the
-pistons (at rest at their mean positions once stopped) against the uniform law; threshold 0.2 (edmd.analysis.DEFAULT_THRESHOLD).
+pistons (at rest at their mean positions once stopped) against the uniform law; threshold 0.2
+(edmd.analysis.DEFAULT_THRESHOLD).
 
 Phases: dynamical cluster (the largest D of each period above threshold over the last 2 s of
 driving), evaporation (first time after the stop from which D stays below the threshold for

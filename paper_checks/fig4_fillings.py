@@ -15,6 +15,7 @@ from ._common import DIAGONAL_PAIRS, Check, Context, fig4_run, final_shares, mod
 
 def run(ctx: Context) -> list[Check]:
     import matplotlib.pyplot as plt
+
     import reduced
     md = fig4_run(ctx)
     f = md["fillings"]

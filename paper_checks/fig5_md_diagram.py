@@ -1,7 +1,8 @@
 """fig5_md_diagram: the MD bifurcation diagram n_i/N against N (paper Fig. 5).
 
 The shared sweep of the paper's cell (2 x 2, Lambda = 30 mm, L = 50 mm, A = 5 mm, f = 10 Hz,
-h = 30 mm; the context's grains, ``edmd.Grains.paper`` by default), uniform random starts. Each run's state is its compartment shares
+h = 30 mm; the context's grains, ``edmd.Grains.paper`` by default), uniform random starts.
+Each run's state is its compartment shares
 averaged over the last 50 periods, named by :func:`paper_checks._common.regime`; the regime at
 an N is the majority over seeds. Transition points are midpoints between successive grid
 values where the majority regime changes: N_c (homogeneous -> a trap; paper 808), N_2 (one
@@ -13,8 +14,18 @@ from collections import Counter
 
 import numpy as np
 
-from ._common import (PAPER_CELL, Check, Context, final_shares, paper_sweep, regime, run_tasks,
-                      save_shares_figure, verdict, within)
+from ._common import (
+    PAPER_CELL,
+    Check,
+    Context,
+    final_shares,
+    paper_sweep,
+    regime,
+    run_tasks,
+    save_shares_figure,
+    verdict,
+    within,
+)
 
 PAPER = {"N_c": 808, "N_2": 3000, "N_4": 6000}
 # tolerances, grains: the grid brackets each point to half a grid step (200 near N_c, 400 near
@@ -47,7 +58,8 @@ def transitions(major: dict):
         ra, rb = major[a], major[b]
         if np.isnan(out["N_c"]) and ra == "homogeneous" and rb != "homogeneous":
             out["N_c"] = 0.5 * (a + b)
-        elif not np.isnan(out["N_c"]) and np.isnan(out["N_2"]) and ra == "one trap" and rb in ("two traps", "three traps"):
+        elif (not np.isnan(out["N_c"]) and np.isnan(out["N_2"]) and ra == "one trap"
+              and rb in ("two traps", "three traps")):
             out["N_2"] = 0.5 * (a + b)
         elif not np.isnan(out["N_2"]) and np.isnan(out["N_4"]) and ra != "homogeneous" and rb == "homogeneous":
             out["N_4"] = 0.5 * (a + b)

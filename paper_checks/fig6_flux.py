@@ -82,7 +82,8 @@ def run(ctx: Context) -> list[Check]:
     note = (f"C1={F.c1:.3g} C2={F.c2:.3g} p={F.p:.3g} +-{u.get('p', float('nan')):.2g}; "
             f"N_m +-{u.get('capacity', float('nan')):.0f} (fit)")
     if ctx.quick:
-        rows.append(Check("fig6_flux", "N_m (fit)", F.capacity, PAPER_NM, "info (quick: 2 runs, 50 periods, fillings <= ~1200)",
+        rows.append(Check("fig6_flux", "N_m (fit)", F.capacity, PAPER_NM,
+                          "info (quick: 2 runs, 50 periods, fillings <= ~1200)",
                           "INFO", note=note))
     else:
         # +-25 %: the minimum of F sits on a long, nearly flat plateau, so N_m is ill-conditioned

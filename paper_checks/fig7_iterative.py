@@ -11,8 +11,7 @@ from collections import Counter
 
 import numpy as np
 
-from ._common import (Check, Context, model_inputs, paper_sweep, regime, save_shares_figure,
-                      verdict)
+from ._common import Check, Context, model_inputs, paper_sweep, regime, save_shares_figure, verdict
 
 N_STEPS = 1200
 N_REAL = 10

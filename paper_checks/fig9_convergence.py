@@ -7,7 +7,8 @@ side traps; three traps; five random Dirichlet(1) splits), two realisations each
 has landed when its mean over the last 1000 steps is within 5 % of N (max over compartments)
 of a stationary state that is stable for the ODE (11), the paper's theory (from the continuation
 of fig8, stability recomputed from the restricted Jacobian); how many of those states are
-unstable for the map n -> n + C^T F(n) (some |1 + lambda| > 1) is printed. F and C: measured (full) or the example flux and Eq. (10) (quick).
+unstable for the map n -> n + C^T F(n) (some |1 + lambda| > 1) is printed. F and C: measured
+(full) or the example flux and Eq. (10) (quick).
 """
 from __future__ import annotations
 
@@ -32,7 +33,9 @@ def initial_conditions(n_total: int, rng) -> np.ndarray:
 
 def run(ctx: Context) -> list[Check]:
     import matplotlib.pyplot as plt
+
     import reduced
+
     from .fig8_theory import get_diagram, states_with_stability
     diagram, F, C, source = get_diagram(ctx)
     rng = np.random.default_rng(9)

@@ -7,6 +7,8 @@ and symbolic analysis with sympy. Takes numpy arrays (``Run.fillings``,
 """
 
 from . import symbolic
+from .continuation import ContinuationOptions, bifurcation_diagram
+from .diagram import BifurcationDiagram, Branch, SpecialPoint
 from .flux import (
     CallableFlux,
     FluxFunction,
@@ -24,9 +26,6 @@ from .matrices import (
     paper_flux_matrix,
     validate_flux_matrix,
 )
-from .statistics import BinomialTest, FluxStatistics, flux_statistics
-from .continuation import ContinuationOptions, bifurcation_diagram
-from .diagram import BifurcationDiagram, Branch, SpecialPoint
 from .stationary import (
     StationaryState,
     conserving_basis,
@@ -35,3 +34,36 @@ from .stationary import (
     stationary_flux_vector,
     stationary_states,
 )
+from .statistics import BinomialTest, FluxStatistics, flux_statistics
+
+__all__ = [
+    "bifurcation_diagram",
+    "BifurcationDiagram",
+    "BinomialTest",
+    "Branch",
+    "CallableFlux",
+    "conserving_basis",
+    "ContinuationOptions",
+    "estimate_flux_matrix",
+    "example_paper_flux",
+    "fit_paper_flux",
+    "flux_statistics",
+    "FluxFunction",
+    "FluxMatrixEstimate",
+    "FluxStatistics",
+    "group_states",
+    "iterate",
+    "IterationResult",
+    "lattice_flux_matrix",
+    "MonotonePiece",
+    "paper_flux_matrix",
+    "PaperFlux",
+    "restricted_jacobian",
+    "SpecialPoint",
+    "stationary_flux_vector",
+    "stationary_states",
+    "StationaryState",
+    "symbolic",
+    "SympyFlux",
+    "validate_flux_matrix",
+]

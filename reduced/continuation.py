@@ -106,12 +106,21 @@ class ContinuationOptions:
     max_subset_size: int = 12
 
     def __post_init__(self):
-        for name in ("initial_step", "min_step", "max_step", "max_turn", "newton_tol", "bisection_tol", "switch_offset"):
+        for name in (
+            "initial_step",
+            "min_step",
+            "max_step",
+            "max_turn",
+            "newton_tol",
+            "bisection_tol",
+            "switch_offset",
+        ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         if not self.min_step <= self.initial_step <= self.max_step:
             raise ValueError(
-                f"need min_step <= initial_step <= max_step, got {self.min_step!r}, {self.initial_step!r}, {self.max_step!r}"
+                "need min_step <= initial_step <= max_step, got "
+                f"{self.min_step!r}, {self.initial_step!r}, {self.max_step!r}"
             )
         for name in ("max_newton", "max_steps", "max_branches", "max_subset_size"):
             if not (int(getattr(self, name)) == getattr(self, name) and getattr(self, name) >= 1):
@@ -208,7 +217,9 @@ class _Continuation:
             with np.errstate(over="ignore", invalid="ignore"):
                 flux = self.flux(x)
                 residual = np.append(self.QtCt @ flux, normal @ (x - base) - value)
-                floor = 64 * eps * np.append(self.abs_QtCt @ np.abs(flux), np.abs(normal) @ np.abs(x - base) + abs(value))
+                floor = (
+                    64 * eps * np.append(self.abs_QtCt @ np.abs(flux), np.abs(normal) @ np.abs(x - base) + abs(value))
+                )
             if iteration > 1 and np.all(np.abs(residual) <= floor):
                 return x, iteration - 1
             try:
@@ -241,8 +252,9 @@ class _Continuation:
     def point(self, x, previous_tangent):
         t = self.tangent(x, previous_tangent)
         det = np.linalg.det(np.vstack([self.dg(x), t]))
-        return _Point(x=x, tangent=t, eigenvalues=self.eigenvalues(x), det_sign=float(np.sign(det)),
-                      signature=self.signature(x))
+        return _Point(
+            x=x, tangent=t, eigenvalues=self.eigenvalues(x), det_sign=float(np.sign(det)), signature=self.signature(x)
+        )
 
     def signature(self, x) -> tuple:
         """Per compartment: the sign of F'(n_i) and the interval of n_i between breakpoints.
@@ -371,8 +383,14 @@ class _Continuation:
         if known is not None:
             return known
         self.points.append(point)
-        bp = _BranchPoint(index=len(self.points) - 1, x=point.fillings, tangent=tangent, multiplicity=point.multiplicity,
-                          smooth=point.smooth, explored=[])
+        bp = _BranchPoint(
+            index=len(self.points) - 1,
+            x=point.fillings,
+            tangent=tangent,
+            multiplicity=point.multiplicity,
+            smooth=point.smooth,
+            explored=[],
+        )
         self.branch_points.append(bp)
         return bp
 
@@ -425,7 +443,9 @@ class _Continuation:
                 if end_image is None:
                     end_image = self._image_node(end, perm)
                 end_image.explored.append(end_tangent[perm])
-            self.branches.append(Branch(fillings=image, eigenvalues=eigenvalues, arclength=np.asarray(arclength), origin=origin_index))
+            self.branches.append(
+                Branch(fillings=image, eigenvalues=eigenvalues, arclength=np.asarray(arclength), origin=origin_index)
+            )
             for point in events:
                 self.points.append(_moved(point, perm, index))
 
@@ -433,8 +453,14 @@ class _Continuation:
         """The node at the image of ``bp`` under a symmetry (recorded as a branch point)."""
         source = self.points[bp.index]
         self.points.append(_moved(source, perm, source.branch))
-        image = _BranchPoint(index=len(self.points) - 1, x=bp.x[perm], tangent=bp.tangent[perm],
-                             multiplicity=bp.multiplicity, smooth=bp.smooth, explored=[e[perm] for e in bp.explored])
+        image = _BranchPoint(
+            index=len(self.points) - 1,
+            x=bp.x[perm],
+            tangent=bp.tangent[perm],
+            multiplicity=bp.multiplicity,
+            smooth=bp.smooth,
+            explored=[e[perm] for e in bp.explored],
+        )
         self.branch_points.append(image)
         return image
 
@@ -484,7 +510,9 @@ class _Continuation:
                     if head is not None and np.abs(end.x - head.x).max() < self.node_tol:
                         end = None  # the starting point itself (a step straddling it)
                     else:
-                        points.append(_Point(x=end.x, tangent=-arrival, eigenvalues=self.eigenvalues(end.x), det_sign=0.0))
+                        points.append(
+                            _Point(x=end.x, tangent=-arrival, eigenvalues=self.eigenvalues(end.x), det_sign=0.0)
+                        )
                         arclength.append(point.arclength)
                         return points, arclength, events, end, arrival
                 elif point is not None:
@@ -525,7 +553,9 @@ class _Continuation:
             basis = basis[:, : bp.multiplicity]
         candidates = [t, *basis.T]
         if basis.shape[1] > 1:
-            candidates += [(a + sign * b) / np.sqrt(2) for a, b in itertools.combinations(basis.T, 2) for sign in (1, -1)]
+            candidates += [
+                (a + sign * b) / np.sqrt(2) for a, b in itertools.combinations(basis.T, 2) for sign in (1, -1)
+            ]
             if self.K <= self.options.max_subset_size:
                 for size in range(1, self.K // 2 + 1):
                     for subset in itertools.combinations(range(self.K), size):
@@ -637,7 +667,9 @@ def _automorphisms(C, atol: float = 1e-9) -> list[np.ndarray]:
     return found
 
 
-def bifurcation_diagram(flux, C, n_range=(1.0, 16000.0), *, options: ContinuationOptions | None = None) -> BifurcationDiagram:
+def bifurcation_diagram(
+    flux, C, n_range=(1.0, 16000.0), *, options: ContinuationOptions | None = None
+) -> BifurcationDiagram:
     """Stationary branches against N by pseudo-arclength continuation, with branch switching.
 
     Starts from the state with all compartments near the homogeneous filling (n ~ N pi / K,

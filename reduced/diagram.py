@@ -122,7 +122,8 @@ class SpecialPoint:
 
     def __repr__(self) -> str:
         return (
-            f"SpecialPoint({self.kind!r}, N={self.n_total:.6g}, fillings={np.array2string(self.fillings, precision=1)}, "
+            f"SpecialPoint({self.kind!r}, N={self.n_total:.6g}, "
+            f"fillings={np.array2string(self.fillings, precision=1)}, "
             f"multiplicity={self.multiplicity}, smooth={self.smooth})"
         )
 
@@ -170,10 +171,14 @@ class BifurcationDiagram:
             tol = rtol * point.n_total
 
             def same(q):
-                return (q.kind == point.kind and math.isclose(q.n_total, point.n_total, rel_tol=rtol)
-                        and np.allclose(np.sort(q.fillings), np.sort(point.fillings), rtol=0, atol=tol)
-                        and np.allclose(np.sort_complex(q.eigenvalues), np.sort_complex(point.eigenvalues),
-                                        rtol=1e-4, atol=1e-6))
+                return (
+                    q.kind == point.kind
+                    and math.isclose(q.n_total, point.n_total, rel_tol=rtol)
+                    and np.allclose(np.sort(q.fillings), np.sort(point.fillings), rtol=0, atol=tol)
+                    and np.allclose(
+                        np.sort_complex(q.eigenvalues), np.sort_complex(point.eigenvalues), rtol=1e-4, atol=1e-6
+                    )
+                )
 
             if not any(same(q) for q in out):
                 out.append(point)
@@ -184,9 +189,11 @@ class BifurcationDiagram:
         lines = []
         for p in self.unique_points():
             lo, hi = np.sort(p.bracket_n_total)
-            lines.append(f"{p.kind:6s} at N = {p.n_total:.6g} (bracket +-{(hi - lo) / 2:.2g}; "
-                         f"fillings {np.array2string(p.fillings, precision=0)})"
-                         + ("" if p.located else " [not located to tolerance]"))
+            lines.append(
+                f"{p.kind:6s} at N = {p.n_total:.6g} (bracket +-{(hi - lo) / 2:.2g}; "
+                f"fillings {np.array2string(p.fillings, precision=0)})"
+                + ("" if p.located else " [not located to tolerance]")
+            )
         return "\n".join(lines)
 
     def states_at(self, n_total: float) -> list[tuple[np.ndarray, bool]]:
@@ -203,7 +210,12 @@ class BifurcationDiagram:
                 if n[k] == n[k + 1]:
                     continue
                 w = (n_total - n[k]) / (n[k + 1] - n[k])
-                found.append(((1 - w) * branch.fillings[k] + w * branch.fillings[k + 1], bool(branch.stable[k if w < 0.5 else k + 1])))
+                found.append(
+                    (
+                        (1 - w) * branch.fillings[k] + w * branch.fillings[k + 1],
+                        bool(branch.stable[k if w < 0.5 else k + 1]),
+                    )
+                )
         return found
 
     def save(self, path) -> None:
@@ -263,7 +275,6 @@ class BifurcationDiagram:
         matplotlib.axes.Axes
         """
         import matplotlib.pyplot as plt
-
         from matplotlib.lines import Line2D
 
         ax = plt.gca() if ax is None else ax
@@ -282,9 +293,18 @@ class BifurcationDiagram:
             points = self.unique_points()
             for point in points:
                 share = point.fillings / point.n_total
-                ax.plot(np.full(share.size, point.n_total), share, markers.get(point.kind, "x"), ms=4, mfc="none", color="C3")
-            handles += [Line2D([], [], ls="none", marker=markers.get(k, "x"), mfc="none", color="C3", label=f"{k} point")
-                        for k in sorted({p.kind for p in points})]
+                ax.plot(
+                    np.full(share.size, point.n_total),
+                    share,
+                    markers.get(point.kind, "x"),
+                    ms=4,
+                    mfc="none",
+                    color="C3",
+                )
+            handles += [
+                Line2D([], [], ls="none", marker=markers.get(k, "x"), mfc="none", color="C3", label=f"{k} point")
+                for k in sorted({p.kind for p in points})
+            ]
         ax.legend(handles=handles, fontsize="small", loc="upper right")
         ax.set_xlim(*self.n_range)
         ax.set_ylim(0, 1)

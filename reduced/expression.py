@@ -11,6 +11,7 @@ is at most :data:`MAX_EXPONENT` in size. Raw input is never given to ``eval`` or
 Whether the law is finite on a range of fillings is checked where the range is known
 (:func:`check_finite`).
 """
+
 from __future__ import annotations
 
 import ast
@@ -20,22 +21,51 @@ import numpy as np
 import sympy as sp
 
 #: Names allowed in a flux law besides the filling ``n``.
-FUNCTIONS = {"exp": sp.exp, "log": sp.log, "sqrt": sp.sqrt, "sin": sp.sin, "cos": sp.cos,
-             "tan": sp.tan, "sinh": sp.sinh, "cosh": sp.cosh, "tanh": sp.tanh,
-             "atan": sp.atan, "abs": sp.Abs, "Abs": sp.Abs, "Min": sp.Min, "Max": sp.Max}
+FUNCTIONS = {
+    "exp": sp.exp,
+    "log": sp.log,
+    "sqrt": sp.sqrt,
+    "sin": sp.sin,
+    "cos": sp.cos,
+    "tan": sp.tan,
+    "sinh": sp.sinh,
+    "cosh": sp.cosh,
+    "tanh": sp.tanh,
+    "atan": sp.atan,
+    "abs": sp.Abs,
+    "Abs": sp.Abs,
+    "Min": sp.Min,
+    "Max": sp.Max,
+}
 CONSTANTS = {"pi": math.pi, "E": math.e}
 #: Limits on a flux law's text and tree.
 MAX_LENGTH, MAX_NODES, MAX_DEPTH = 500, 300, 100
 #: Largest |p| of a constant power n**p.
 MAX_EXPONENT = 100.0
 
-_FLOAT_FUNCTIONS = {"exp": math.exp, "log": math.log, "sqrt": math.sqrt, "sin": math.sin,
-                    "cos": math.cos, "tan": math.tan, "sinh": math.sinh, "cosh": math.cosh,
-                    "tanh": math.tanh, "atan": math.atan, "abs": abs, "Abs": abs, "Min": min,
-                    "Max": max}
-_OPERATORS = {ast.Add: (lambda a, b: a + b), ast.Sub: (lambda a, b: a - b),
-              ast.Mult: (lambda a, b: a * b), ast.Div: (lambda a, b: a / b),
-              ast.Pow: (lambda a, b: a ** b)}
+_FLOAT_FUNCTIONS = {
+    "exp": math.exp,
+    "log": math.log,
+    "sqrt": math.sqrt,
+    "sin": math.sin,
+    "cos": math.cos,
+    "tan": math.tan,
+    "sinh": math.sinh,
+    "cosh": math.cosh,
+    "tanh": math.tanh,
+    "atan": math.atan,
+    "abs": abs,
+    "Abs": abs,
+    "Min": min,
+    "Max": max,
+}
+_OPERATORS = {
+    ast.Add: (lambda a, b: a + b),
+    ast.Sub: (lambda a, b: a - b),
+    ast.Mult: (lambda a, b: a * b),
+    ast.Div: (lambda a, b: a / b),
+    ast.Pow: (lambda a, b: a**b),
+}
 
 
 class _Refused(ValueError):
@@ -71,15 +101,14 @@ def parse_flux(text: str, *, name: str = "flux"):
     >>> parse_flux("__import__('os')")
     Traceback (most recent call last):
     ...
-    ValueError: flux="__import__('os')" is not allowed: name '__import__' is unknown; allowed are n, pi, E and Abs, Max, Min, abs, atan, cos, cosh, exp, log, sin, sinh, sqrt, tan, tanh
+    ValueError: flux="__import__('os')" is not allowed: name '__import__' is unknown; allowed are ...
     >>> parse_flux("9**9**9**9")
     Traceback (most recent call last):
     ...
     ValueError: flux='9**9**9**9' is not allowed: the constant 9**387420489 overflows
     """
     if not isinstance(text, str) or not text.strip() or len(text) > MAX_LENGTH:
-        raise ValueError(f"{name}={text!r} must be a non-empty expression of at most "
-                         f"{MAX_LENGTH} characters")
+        raise ValueError(f"{name}={text!r} must be a non-empty expression of at most {MAX_LENGTH} characters")
     try:
         tree = ast.parse(text.strip().replace("^", "**"), mode="eval")
     except (SyntaxError, ValueError):
@@ -140,14 +169,15 @@ def _build(node, n):
             try:
                 return _fold(_OPERATORS[type(node.op)](a, b))
             except OverflowError:
-                raise _Refused(f"the constant {ast.unparse(node.left)}**{b:.0f} overflows"
-                               if isinstance(node.op, ast.Pow) else
-                               f"the constant {ast.unparse(node)} overflows") from None
+                raise _Refused(
+                    f"the constant {ast.unparse(node.left)}**{b:.0f} overflows"
+                    if isinstance(node.op, ast.Pow)
+                    else f"the constant {ast.unparse(node)} overflows"
+                ) from None
             except ZeroDivisionError:
                 raise _Refused(f"the constant {ast.unparse(node)} divides by zero") from None
         if isinstance(node.op, ast.Pow) and isinstance(b, float) and abs(b) > MAX_EXPONENT:
-            raise _Refused(f"the power {ast.unparse(node)} has an exponent larger than "
-                           f"{MAX_EXPONENT:g}")
+            raise _Refused(f"the power {ast.unparse(node)} has an exponent larger than {MAX_EXPONENT:g}")
         a, b = (_sympy(x) for x in (a, b))
         return {ast.Add: sp.Add, ast.Mult: sp.Mul}.get(type(node.op), _binary(node.op))(a, b)
     if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and not node.keywords:
@@ -183,8 +213,7 @@ def _binary(op):
 
 
 def _unknown(name: str) -> str:
-    return (f"name {name!r} is unknown; allowed are n, {', '.join(CONSTANTS)} and "
-            f"{', '.join(sorted(FUNCTIONS))}")
+    return f"name {name!r} is unknown; allowed are n, {', '.join(CONSTANTS)} and {', '.join(sorted(FUNCTIONS))}"
 
 
 def check_finite(function, n_range, *, label: str, points: int = 2001) -> None:
@@ -196,5 +225,4 @@ def check_finite(function, n_range, *, label: str, points: int = 2001) -> None:
         values = np.asarray(function(grid), dtype=float)
     bad = ~np.isfinite(values)
     if bad.any():
-        raise ValueError(f"{label} is not finite on n in [{lo:g}, {hi:g}] "
-                         f"(first at n = {grid[bad][0]:g})")
+        raise ValueError(f"{label} is not finite on n in [{lo:g}, {hi:g}] (first at n = {grid[bad][0]:g})")

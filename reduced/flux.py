@@ -137,7 +137,9 @@ class FluxFunction:
             if previous_sign is not None and previous_sign * sign[0] < 0:
                 found.append(a)  # kink extremum at breakpoint a
             for i in np.flatnonzero(sign[:-1] * sign[1:] < 0):
-                found.append(brentq(lambda x: float(self.derivative(x)), grid[i], grid[i + 1], xtol=1e-12 * max(1.0, b)))
+                found.append(
+                    brentq(lambda x: float(self.derivative(x)), grid[i], grid[i + 1], xtol=1e-12 * max(1.0, b))
+                )
             nonzero = sign[sign != 0]
             previous_sign = nonzero[-1] if nonzero.size else previous_sign
         return np.array(sorted(found), dtype=float)
@@ -314,7 +316,8 @@ class CallableFlux(FluxFunction):
     Examples
     --------
     >>> import numpy as np
-    >>> F = CallableFlux(function=lambda n: n * np.exp(-n / 100), derivative_function=lambda n: (1 - n / 100) * np.exp(-n / 100))
+    >>> F = CallableFlux(function=lambda n: n * np.exp(-n / 100),
+    ...                  derivative_function=lambda n: (1 - n / 100) * np.exp(-n / 100))
     >>> [round(float(x), 6) for x in F.extrema(domain=(0, 1000))]
     [100.0]
     """
@@ -327,7 +330,8 @@ class CallableFlux(FluxFunction):
     def __post_init__(self):
         if not callable(self.function) or not callable(self.derivative_function):
             raise ValueError(
-                f"function and derivative_function must be callable, got {self.function!r}, {self.derivative_function!r}"
+                "function and derivative_function must be callable, got "
+                f"{self.function!r}, {self.derivative_function!r}"
             )
         lo, hi = self.domain
         if not hi > lo:
@@ -382,6 +386,7 @@ class SympyFlux(FluxFunction):
 
         if isinstance(self.expr, str):
             from .expression import parse_flux
+
             expr, symbol = parse_flux(self.expr)
             if self.symbol is not None and self.symbol != symbol:
                 raise ValueError(f"symbol={self.symbol!r}: a flux given as text is in n")
@@ -481,7 +486,9 @@ def fit_paper_flux(
     weights = np.ones_like(y) if sigma is None else 1.0 / np.asarray(sigma, dtype=float)
 
     def model(x, c1, c2, p, capacity):
-        flux = PaperFlux(c1=min(c1, 1.0), c2=min(c2, 1.0 - min(c1, 1.0)), p=p, capacity=capacity, sigma_over_area=sigma_over_area)
+        flux = PaperFlux(
+            c1=min(c1, 1.0), c2=min(c2, 1.0 - min(c1, 1.0)), p=p, capacity=capacity, sigma_over_area=sigma_over_area
+        )
         return flux(x)
 
     start = dict(initial or {})

@@ -131,7 +131,9 @@ class IterationResult:
         for r in realisations:
             share = self.fillings[r] / self.fillings[r, 0].sum()
             for i in range(share.shape[1]):
-                ax.plot(self.steps, share[:, i], lw=0.8, color=f"C{i}", label=f"n_{i}/N" if r == realisations[0] else None)
+                ax.plot(
+                    self.steps, share[:, i], lw=0.8, color=f"C{i}", label=f"n_{i}/N" if r == realisations[0] else None
+                )
         ax.set_xlabel("t [periods]")
         ax.set_ylabel("$n_i/N$")
         ax.legend()
@@ -206,7 +208,9 @@ def iterate(
         conditional = _conditional_shares(C)
         counts = n.astype(np.int64)
         if isinstance(flux, PaperFlux):
-            _kernels.paper_binomial_steps(counts, C, conditional, rng, flux.kernel_params, records, record_every, n_steps)
+            _kernels.paper_binomial_steps(
+                counts, C, conditional, rng, flux.kernel_params, records, record_every, n_steps
+            )
         else:
             new = np.empty_like(counts)
             for t in range(1, n_steps + 1):

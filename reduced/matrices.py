@@ -143,7 +143,8 @@ class FluxMatrixEstimate:
 
     def __repr__(self) -> str:
         rows = "\n ".join(
-            "  ".join(f"{c:+.3f}±{e:.3f}" for c, e in zip(row, err)) for row, err in zip(self.matrix, self.standard_error)
+            "  ".join(f"{c:+.3f}±{e:.3f}" for c, e in zip(row, err))
+            for row, err in zip(self.matrix, self.standard_error)
         )
         return f"FluxMatrixEstimate(K={self.matrix.shape[0]}, outflow grains={self.outflow.tolist()})\n [{rows}]"
 
@@ -176,7 +177,9 @@ def estimate_flux_matrix(transitions) -> FluxMatrixEstimate:
     off = counts - np.diag(np.diag(counts))
     outflow = off.sum(axis=1)
     if np.any(outflow == 0):
-        raise ValueError(f"compartments {np.flatnonzero(outflow == 0).tolist()} never lost a grain: C cannot be estimated")
+        raise ValueError(
+            f"compartments {np.flatnonzero(outflow == 0).tolist()} never lost a grain: C cannot be estimated"
+        )
     shares = off / outflow[:, None]
     error = np.sqrt(shares * (1 - shares) / outflow[:, None])
     return FluxMatrixEstimate(matrix=shares - np.eye(len(shares)), standard_error=error, counts=counts)

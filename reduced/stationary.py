@@ -97,7 +97,9 @@ def stationary_flux_vector(C, *, atol: float = 1e-10) -> np.ndarray:
     pi = vt[null[0]]
     pi = pi / pi.mean()
     if np.any(pi <= atol):
-        raise ValueError(f"the kernel of C^T must be spanned by a positive vector, got {pi}: some compartment only empties")
+        raise ValueError(
+            f"the kernel of C^T must be spanned by a positive vector, got {pi}: some compartment only empties"
+        )
     return pi
 
 
@@ -164,14 +166,14 @@ def _sum_function_roots(flux, pieces, assignment, pi, n_total) -> list[float]:
     """All phi with sum_i F_{assignment_i}^{-1}(phi pi_i) = n_total."""
     from scipy.optimize import brentq, minimize_scalar
 
-    lo = max(pieces[l].flux_range[0] / w for l, w in zip(assignment, pi))
-    hi = min(pieces[l].flux_range[1] / w for l, w in zip(assignment, pi))
+    lo = max(pieces[k].flux_range[0] / w for k, w in zip(assignment, pi))
+    hi = min(pieces[k].flux_range[1] / w for k, w in zip(assignment, pi))
     if not hi > lo:
         return []
 
     def excess(phi):
         phi = np.asarray(phi, dtype=float)
-        total = sum(flux.inverse(np.clip(phi * w, *pieces[l].flux_range), pieces[l]) for l, w in zip(assignment, pi))
+        total = sum(flux.inverse(np.clip(phi * w, *pieces[k].flux_range), pieces[k]) for k, w in zip(assignment, pi))
         return total - n_total
 
     grid = np.linspace(lo, hi, _N_PHI)
@@ -183,8 +185,12 @@ def _sum_function_roots(flux, pieces, assignment, pi, n_total) -> list[float]:
     slope = np.sign(np.diff(values))
     for k in np.flatnonzero(slope[:-1] * slope[1:] < 0):
         sign = slope[k]
-        res = minimize_scalar(lambda x: -sign * float(excess(x)), bounds=(grid[k], grid[k + 2]), method="bounded",
-                              options={"xatol": 1e-12 * max(1.0, hi)})
+        res = minimize_scalar(
+            lambda x: -sign * float(excess(x)),
+            bounds=(grid[k], grid[k + 2]),
+            method="bounded",
+            options={"xatol": 1e-12 * max(1.0, hi)},
+        )
         cuts.append(float(res.x))
     cuts.append(hi)
     for a, b in zip(cuts[:-1], cuts[1:]):
@@ -244,7 +250,7 @@ def stationary_states(flux, C, n_total: float, *, tol: float = 1e-7) -> list[Sta
         for phi in _sum_function_roots(flux, pieces, assignment, pi if not symmetric else np.ones(K), n_total):
             orders = multiset_permutations(list(assignment)) if symmetric else [list(assignment)]
             for order in orders:
-                fillings = np.array([float(flux.inverse(phi * w, pieces[l])) for l, w in zip(order, pi)])
+                fillings = np.array([float(flux.inverse(phi * w, pieces[k])) for k, w in zip(order, pi)])
                 if not any(np.max(np.abs(fillings - f)) < tol * n_total for f, _, _ in found):
                     found.append((fillings, phi, tuple(order)))
     found.sort(key=lambda item: (item[1], tuple(item[0])))

@@ -23,7 +23,9 @@ def _as_runs(arrays, ndim: int, name: str) -> list[np.ndarray]:
     for k, run in enumerate(runs):
         run = np.asarray(run)
         if run.ndim != ndim or not np.issubdtype(run.dtype, np.integer) or (run.size and run.min() < 0):
-            raise ValueError(f"{name}[{k}] must be a non-negative integer array with {ndim} dimensions, got {run.dtype} {run.shape}")
+            raise ValueError(
+                f"{name}[{k}] must be a non-negative integer array with {ndim} dimensions, got {run.dtype} {run.shape}"
+            )
         out.append(run.astype(np.int64, copy=False))
     if not out:
         raise ValueError(f"{name} is empty")
@@ -151,7 +153,9 @@ class FluxStatistics:
         """Histogram of X_n: counts of x = 0, ..., n grains leaving at filling ``n``."""
         mask = self.pair_n == n
         if not mask.any():
-            raise ValueError(f"filling n={n!r} was never observed; observed range {self.n_values[0]}..{self.n_values[-1]}")
+            raise ValueError(
+                f"filling n={n!r} was never observed; observed range {self.n_values[0]}..{self.n_values[-1]}"
+            )
         return np.bincount(self.pair_x[mask], weights=self.pair_count[mask], minlength=n + 1).astype(np.int64)
 
     def binomial_test(self, *, min_observations: int = 50) -> BinomialTest:
@@ -197,10 +201,7 @@ class FluxStatistics:
     # -- results protocol ---------------------------------------------------------------
     def __repr__(self) -> str:
         n = self.n_values
-        return (
-            f"FluxStatistics({n.size} fillings in {n[0]}..{n[-1]}, "
-            f"{int(self.pair_count.sum())} observations)"
-        )
+        return f"FluxStatistics({n.size} fillings in {n[0]}..{n[-1]}, {int(self.pair_count.sum())} observations)"
 
     def save(self, path) -> None:
         """Write the (n, X_n, count) pairs to an ``.npz`` file."""
@@ -228,7 +229,15 @@ class FluxStatistics:
         import matplotlib.pyplot as plt
 
         ax = plt.gca() if ax is None else ax
-        ax.errorbar(self.n_values, self.mean_outflow, yerr=self.standard_error, fmt=".", color="k", ms=3, label=r"$\langle X_n\rangle$")
+        ax.errorbar(
+            self.n_values,
+            self.mean_outflow,
+            yerr=self.standard_error,
+            fmt=".",
+            color="k",
+            ms=3,
+            label=r"$\langle X_n\rangle$",
+        )
         if flux is not None:
             grid = np.linspace(self.n_values[0], self.n_values[-1], 512)
             ax.plot(grid, flux(grid), label="F(n)")
@@ -286,7 +295,9 @@ def flux_statistics(fillings, transitions, *, compartments=None) -> FluxStatisti
         if fill.shape != (n_periods + 1, n_compartments) or trans.shape[2] != n_compartments:
             raise ValueError(f"run {k}: fillings {fill.shape} must be (n_periods + 1, K) for transitions {trans.shape}")
         if not (np.array_equal(trans.sum(axis=2), fill[:-1]) and np.array_equal(trans.sum(axis=1), fill[1:])):
-            raise ValueError(f"run {k}: transitions[t].sum(axis=1) must equal fillings[t] and .sum(axis=0) fillings[t + 1]")
+            raise ValueError(
+                f"run {k}: transitions[t].sum(axis=1) must equal fillings[t] and .sum(axis=0) fillings[t + 1]"
+            )
         cols = slice(None) if compartments is None else list(compartments)
         n = fill[:-1][:, cols]
         stay = np.diagonal(trans, axis1=1, axis2=2)[:, cols]

@@ -35,7 +35,7 @@ _dF = sp.Function("dF")
 
 def inverse_functions(n_pieces: int = 3) -> list:
     """The inverse branches F_1^{-1}, ..., F_P^{-1} as sympy Functions (``Finv_l``)."""
-    return [sp.Function(f"Finv_{l}") for l in range(1, n_pieces + 1)]
+    return [sp.Function(f"Finv_{k}") for k in range(1, n_pieces + 1)]
 
 
 def sum_functions(n_compartments: int = 4, n_pieces: int = 3) -> dict:
@@ -73,7 +73,9 @@ def sum_functions(n_compartments: int = 4, n_pieces: int = 3) -> dict:
     return out
 
 
-def flux_matrix(shape=(2, 2), side=sp.Symbol("c_s", positive=True), diagonal=sp.Symbol("c_d", positive=True)) -> sp.Matrix:
+def flux_matrix(
+    shape=(2, 2), side=sp.Symbol("c_s", positive=True), diagonal=sp.Symbol("c_d", positive=True)
+) -> sp.Matrix:
     """Symbolic flux matrix of a lattice (same geometry and normalisation as ``lattice_flux_matrix``).
 
     Default: the 2 x 2 cell with symbols c_s, c_d, normalised so each row sums to 0
@@ -134,7 +136,9 @@ def characteristic_polynomial(J: sp.Matrix, variable=sp.Symbol("lambda")) -> sp.
     return sp.factor(J.charpoly(variable).as_expr())
 
 
-def homogeneous_eigenvalues(shape=(2, 2), side=sp.Symbol("c_s", positive=True), diagonal=sp.Symbol("c_d", positive=True)) -> list:
+def homogeneous_eigenvalues(
+    shape=(2, 2), side=sp.Symbol("c_s", positive=True), diagonal=sp.Symbol("c_d", positive=True)
+) -> list:
     """Closed-form eigenvalues of J at the homogeneous state n_i = N/K.
 
     There J = F'(N/K) C^T, so its eigenvalues are F'(N/K) times those of C (the zero of

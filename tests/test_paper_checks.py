@@ -48,8 +48,8 @@ def test_theory_and_convergence_quick_in_process(tmp_path):
 
 def test_eq10_on_synthetic_transitions(tmp_path):
     """eq10 on a small synthetic sweep: grains hop with the paper's shares."""
-    from paper_checks import eq10_flux_matrix
     import reduced
+    from paper_checks import eq10_flux_matrix
     rng = np.random.default_rng(0)
     C = reduced.paper_flux_matrix()
     runs = []
@@ -99,8 +99,8 @@ def test_all_quick(tmp_path):
 
 
 def test_pooled_dispersion_is_one_for_binomial_outflows():
-    from reduced.statistics import FluxStatistics
     from paper_checks.fig6_flux import pooled_dispersion
+    from reduced.statistics import FluxStatistics
     rng = np.random.default_rng(0)
     n = rng.integers(100, 1000, 20000)
     x = rng.binomial(n, 0.1)

@@ -15,8 +15,7 @@ from hypothesis import strategies as st
 import edmd
 from edmd.event_engine import EventEngine
 from edmd.params import INERTIA_FACTOR as Q
-from edmd.soft_engine import (SoftEngine, repulsive_duration, sticking_tangential_restitution,
-                              tangential_stiffness_for)
+from edmd.soft_engine import SoftEngine, repulsive_duration, sticking_tangential_restitution, tangential_stiffness_for
 
 BOX = edmd.PeriodicBox(length=0.01, velocity_scale=0.5)     # impact speed 1 m/s
 

@@ -1,4 +1,5 @@
 """The flux-law parser: whitelisted, bounded in time and memory, exact where it can be."""
+
 import time
 
 import pytest
@@ -10,15 +11,28 @@ import reduced
 from reduced.expression import MAX_NODES, check_finite, parse_flux
 
 
-@pytest.mark.parametrize("text, match", [
-    ("__import__('os')", "name '__import__' is unknown"), ("n.__class__", "is not a number, n"),
-    ("eval(n)", "name 'eval'"), ("lambda: n", "is not a number, n"), ("x * n", "name 'x'"),
-    ("n; n", "not a valid expression"), ("1/0", "divides by zero"), ("exp", "name 'exp'"),
-    ("n" * 600, "at most"), ("9**9**9**9", "overflows"), ("10**400 * n", "overflows"),
-    ("n**1000", "exponent larger"), ("log(-1) + n", "not a finite real"),
-    ("exp(n, n)", "takes one argument"), ("'a' + n", "is not a number"),
-    ("+".join(["n"] * 150), f"more than {MAX_NODES} terms"), ("-" * 120 + "n", "deeper"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("__import__('os')", "name '__import__' is unknown"),
+        ("n.__class__", "is not a number, n"),
+        ("eval(n)", "name 'eval'"),
+        ("lambda: n", "is not a number, n"),
+        ("x * n", "name 'x'"),
+        ("n; n", "not a valid expression"),
+        ("1/0", "divides by zero"),
+        ("exp", "name 'exp'"),
+        ("n" * 600, "at most"),
+        ("9**9**9**9", "overflows"),
+        ("10**400 * n", "overflows"),
+        ("n**1000", "exponent larger"),
+        ("log(-1) + n", "not a finite real"),
+        ("exp(n, n)", "takes one argument"),
+        ("'a' + n", "is not a number"),
+        ("+".join(["n"] * 150), f"more than {MAX_NODES} terms"),
+        ("-" * 120 + "n", "deeper"),
+    ],
+)
 def test_parser_refuses_naming_the_reason(text, match):
     with pytest.raises(ValueError, match=match):
         parse_flux(text)
@@ -28,7 +42,7 @@ def test_parser_keeps_the_law():
     expr, n = parse_flux("0.3*n*exp(-n/9e2) + n^2/(1+n) + pi - E")
     want = sp.Float(0.3) * n * sp.exp(-n / 900) + n**2 / (1 + n) + sp.pi.evalf() - sp.E.evalf()
     assert float((expr - want).subs(n, 123.4)) == pytest.approx(0.0, abs=1e-9)
-    assert parse_flux("n*exp(-n/50)")[0] == n * sp.exp(-n / 50)     # integers stay exact
+    assert parse_flux("n*exp(-n/50)")[0] == n * sp.exp(-n / 50)  # integers stay exact
 
 
 def test_sympy_flux_from_text_goes_through_the_parser():
@@ -51,9 +65,12 @@ _atoms = st.sampled_from(["n", "9", "99", "0", "1e308", "0.5", "pi", "-1", "1e-3
 def _combine(children):
     return st.one_of(
         st.tuples(children, st.sampled_from(["+", "-", "*", "/", "**", "^"]), children).map(
-            lambda t: f"({t[0]}{t[1]}{t[2]})"),
+            lambda t: f"({t[0]}{t[1]}{t[2]})"
+        ),
         st.tuples(st.sampled_from(["exp", "log", "sqrt", "sinh", "Max", "abs"]), children).map(
-            lambda t: f"{t[0]}({t[1]})"))
+            lambda t: f"{t[0]}({t[1]})"
+        ),
+    )
 
 
 @settings(max_examples=300, deadline=None)

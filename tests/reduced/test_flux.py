@@ -10,7 +10,9 @@ import reduced
 
 
 def one_hump(a):
-    return reduced.CallableFlux(function=lambda n: n * np.exp(-n / a), derivative_function=lambda n: (1 - n / a) * np.exp(-n / a))
+    return reduced.CallableFlux(
+        function=lambda n: n * np.exp(-n / a), derivative_function=lambda n: (1 - n / a) * np.exp(-n / a)
+    )
 
 
 def test_paper_flux_small_n_is_linear_with_slope_c1_plus_c2():
@@ -113,6 +115,8 @@ def test_symbolic_homogeneous_eigenvalues_need_a_stationary_homogeneous_state():
     from reduced import symbolic
 
     assert len(symbolic.sum_functions(n_compartments=4)) == 15
-    assert symbolic.homogeneous_eigenvalues(shape=(2, 2), side=sp.Rational(46, 100), diagonal=sp.Rational(8, 100))[0] == 0
+    assert (
+        symbolic.homogeneous_eigenvalues(shape=(2, 2), side=sp.Rational(46, 100), diagonal=sp.Rational(8, 100))[0] == 0
+    )
     with pytest.raises(ValueError, match="not stationary"):
         symbolic.homogeneous_eigenvalues(shape=(1, 3))

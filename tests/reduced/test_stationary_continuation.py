@@ -8,7 +8,9 @@ import reduced
 
 def one_hump(a):
     """F = n exp(-n/a): increasing up to n = a, decreasing beyond."""
-    return reduced.CallableFlux(function=lambda n: n * np.exp(-n / a), derivative_function=lambda n: (1 - n / a) * np.exp(-n / a))
+    return reduced.CallableFlux(
+        function=lambda n: n * np.exp(-n / a), derivative_function=lambda n: (1 - n / a) * np.exp(-n / a)
+    )
 
 
 TWO = np.array([[-1.0, 1.0], [1.0, -1.0]])
@@ -55,6 +57,7 @@ def test_stability_flags_agree_with_a_perturbed_integration(paper_diagram):
     # every push back in, an unstable one lets some grow (points with clear rates only, away
     # from kinks of F, whose one-sided slopes the linearisation does not see)
     from scipy.integrate import solve_ivp
+
     F, C = reduced.example_paper_flux(), reduced.paper_flux_matrix()
     rng = np.random.default_rng(3)
     checked = {True: 0, False: 0}
@@ -65,16 +68,15 @@ def test_stability_flags_agree_with_a_perturbed_integration(paper_diagram):
             if abs(rate) < 2e-3 or np.min(np.abs(n0 - F.capacity)) < 50 or np.any(n0 < 20):
                 continue
             grew = []
-            for _ in range(4):        # a random push may hardly touch the unstable direction
+            for _ in range(4):  # a random push may hardly touch the unstable direction
                 push = rng.normal(size=4)
                 push -= push.mean()
                 push *= 1e-3 * n0.sum() / np.linalg.norm(push)
-                sol = solve_ivp(lambda t, n: C.T @ F(n), (0, 4.0 / abs(rate)), n0 + push,
-                                rtol=1e-10, atol=1e-8)
+                sol = solve_ivp(lambda t, n: C.T @ F(n), (0, 4.0 / abs(rate)), n0 + push, rtol=1e-10, atol=1e-8)
                 grew.append(np.linalg.norm(sol.y[:, -1] - n0) > np.linalg.norm(push))
             assert any(grew) == (not branch.stable[k]), (branch, k, lam, grew)
             checked[bool(branch.stable[k])] += 1
-    assert checked[True] >= 10 and checked[False] >= 10, checked   # both kinds tested
+    assert checked[True] >= 10 and checked[False] >= 10, checked  # both kinds tested
 
 
 @settings(max_examples=8, deadline=None)
@@ -200,21 +202,25 @@ def test_no_fold_where_several_compartments_sit_on_kinks(paper_system, paper_dia
             assert np.sum(np.abs(np.linalg.eigvals(J)) < 1e-6) == 1
 
 
-
 def test_special_points_are_reported_once_each_sorted(paper_diagram):
     # continuation meets each point once per symmetric copy of its branch (e.g. a branch point
     # of two traps six times, one per pair); the report lists it once, sorted by N
     unique = paper_diagram.unique_points()
     n = [p.n_total for p in unique]
     assert n == sorted(n) and len(unique) < len(paper_diagram.special_points)
-    for p in paper_diagram.special_points:       # every point has its representative
-        assert any(q.kind == p.kind and np.isclose(q.n_total, p.n_total, rtol=1e-6)
-                   and np.allclose(np.sort(q.fillings), np.sort(p.fillings), atol=1e-3 * p.n_total)
-                   for q in unique)
-    for i, p in enumerate(unique):                # and no two representatives are the same point
-        for q in unique[i + 1:]:
-            assert not (q.kind == p.kind and np.isclose(q.n_total, p.n_total, rtol=1e-6)
-                        and np.allclose(np.sort_complex(q.eigenvalues), np.sort_complex(p.eigenvalues),
-                                        rtol=1e-4, atol=1e-6))
+    for p in paper_diagram.special_points:  # every point has its representative
+        assert any(
+            q.kind == p.kind
+            and np.isclose(q.n_total, p.n_total, rtol=1e-6)
+            and np.allclose(np.sort(q.fillings), np.sort(p.fillings), atol=1e-3 * p.n_total)
+            for q in unique
+        )
+    for i, p in enumerate(unique):  # and no two representatives are the same point
+        for q in unique[i + 1 :]:
+            assert not (
+                q.kind == p.kind
+                and np.isclose(q.n_total, p.n_total, rtol=1e-6)
+                and np.allclose(np.sort_complex(q.eigenvalues), np.sort_complex(p.eigenvalues), rtol=1e-4, atol=1e-6)
+            )
     lines = paper_diagram.format_points().splitlines()
     assert len(lines) == len(unique) and lines[0].startswith(unique[0].kind)

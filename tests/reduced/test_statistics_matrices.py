@@ -41,7 +41,9 @@ def test_statistics_accept_a_true_binomial_and_reject_an_overdispersed_law(synth
 
 
 def test_statistics_check_consistency_and_round_trip(tmp_path, synthetic):
-    fillings, transitions = synthetic(lambda n: 0.2 + 0 * n, reduced.paper_flux_matrix(), [30] * 4, 50, np.random.default_rng(0))
+    fillings, transitions = synthetic(
+        lambda n: 0.2 + 0 * n, reduced.paper_flux_matrix(), [30] * 4, 50, np.random.default_rng(0)
+    )
     with pytest.raises(ValueError, match="must equal fillings"):
         reduced.flux_statistics(fillings + 1, transitions)
     stats = reduced.flux_statistics(fillings, transitions)

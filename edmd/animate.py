@@ -26,7 +26,7 @@ from .geometry import PeriodicBox
 
 __all__ = ["animate"]
 
-MM = 1e3
+from .units import MM
 
 
 def _run_file(run_or_path):
@@ -124,7 +124,7 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
         grid = fig.add_gridspec(1, 3, width_ratios=(lx / ly, lx / (z_hi - z_lo), 1.7),
                                 left=0.05, right=0.98, wspace=0.25)
         top, side, fill = (fig.add_subplot(grid[0, i]) for i in range(3))
-        d = 2 * radius * MM
+        d = 2 * radius / MM
         disks = {}
         for ax, name in ((top, "top"), (side, "side")):
             disks[name] = EllipseCollection(d, d, 0.0, units="xy", offsets=np.zeros((1, 2)),
@@ -132,23 +132,23 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
                                             linewidths=0.15)
             ax.add_collection(disks[name])
         # top view: the cross-section and the partition planes
-        top.set(xlim=(0, lx * MM), ylim=(0, ly * MM), aspect="equal", xlabel="x [mm]",
+        top.set(xlim=(0, lx / MM), ylim=(0, ly / MM), aspect="equal", xlabel="x [mm]",
                 ylabel="y [mm]", title="top")
         pistons = []
         if not box:
             (k, m), (cx, cy) = cell.compartments, cell.compartment_size
             if cell.has_partitions:
                 for j in range(1, k):
-                    top.axvline(j * cx * MM, color="k", lw=1)
+                    top.axvline(j * cx / MM, color="k", lw=1)
                 for j in range(1, m):
-                    top.axhline(j * cy * MM, color="k", lw=1)
-                h = cell.partition_height / 2 * MM
+                    top.axhline(j * cy / MM, color="k", lw=1)
+                h = cell.partition_height / 2 / MM
                 for j in range(1, k):  # walls x = const, seen edge-on from the side
-                    side.plot([j * cx * MM] * 2, [-h, h], color="k", lw=1.2)
+                    side.plot([j * cx / MM] * 2, [-h, h], color="k", lw=1.2)
                 if m > 1:              # walls y = const, seen face-on: a shaded band
                     side.axhspan(-h, h, color="0.85", zorder=0, lw=0)
             pistons = [side.axhline(0.0, color="0.3", lw=3), side.axhline(0.0, color="0.3", lw=3)]
-        side.set(xlim=(0, lx * MM), ylim=(z_lo * MM, z_hi * MM), aspect="equal",
+        side.set(xlim=(0, lx / MM), ylim=(z_lo / MM, z_hi / MM), aspect="equal",
                  xlabel="x [mm]", ylabel="z [mm]", title="side (along y)")
         # fillings: the whole time axis, lines grown frame by frame
         x = run.times / period if period else run.times
@@ -172,12 +172,12 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
                 comp = cell.compartment_of(pos)
                 face = colours[comp]
                 for name, cols in (("top", [0, 1]), ("side", [0, 2])):
-                    disks[name].set_offsets(pos[:, cols] * MM)
+                    disks[name].set_offsets(pos[:, cols] / MM)
                     disks[name].set_facecolors(face)
                 if pistons:
                     bottom, upper = cell.piston_positions(t)
-                    pistons[0].set_ydata([float(bottom) * MM] * 2)
-                    pistons[1].set_ydata([float(upper) * MM] * 2)
+                    pistons[0].set_ydata([float(bottom) / MM] * 2)
+                    pistons[1].set_ydata([float(upper) / MM] * 2)
                 row = int(np.clip(np.searchsorted(run.times, t + 1e-12 * max(abs(t), 1.0)),
                                   1, len(run.times)))
                 for c in range(K):

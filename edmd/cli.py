@@ -22,8 +22,10 @@ import math
 import sys
 from pathlib import Path
 
+from .params import PAPER_GRAINS
+from .units import MM
+
 PROG = "granular-demon"
-MM = 1e-3
 
 
 class UserError(ValueError):
@@ -94,10 +96,15 @@ def _add_simulation_options(p, *, sweep=False) -> None:
     else:
         g.add_argument("--grains", type=_counting(1), required=True, help="number of grains")
     g.add_argument("--radius", type=float, default=0.5, help="grain radius [mm] (0.5)")
-    g.add_argument("--restitution", type=float, default=0.9, help="grain-grain restitution (0.9)")
+    paper = ", ".join(f"{k} {v:g}" for k, v in PAPER_GRAINS.items())
+    g.add_argument("--restitution", type=float, default=None,
+                   help="grain-grain restitution eps (default: edmd.Grains.paper's)")
     g.add_argument("--wall-restitution", type=float, default=None,
                    help="grain-wall restitution (= restitution)")
-    g.add_argument("--friction", type=float, default=0.0, help="Coulomb friction mu (0)")
+    g.add_argument("--friction", type=float, default=None,
+                   help="Coulomb friction mu (default: edmd.Grains.paper's)")
+    g.add_argument("--tangential-restitution", type=float, default=None,
+                   help=f"Walton's beta0 of rough grains (default: edmd.Grains.paper's; {paper})")
     g.add_argument("--fillings", type=_int_list, default=None,
                    help="grains per compartment at the start, e.g. 100,50,50,100")
     g = p.add_argument_group("run")
@@ -116,12 +123,12 @@ def _parameters(a) -> dict:
     params = {"width": a.width * MM, "piston_distance": a.piston_distance * MM,
               "amplitude": a.amplitude * MM, "frequency": a.frequency,
               "partition_height": a.partition_height * MM, "compartments": a.compartments,
-              "radius": a.radius * MM, "restitution": a.restitution, "friction": a.friction,
-              "engine": a.engine}
+              "radius": a.radius * MM, **PAPER_GRAINS, "engine": a.engine}
+    for name in ("restitution", "friction", "tangential_restitution", "wall_restitution"):
+        if getattr(a, name) is not None:
+            params[name] = getattr(a, name)
     if a.depth is not None:
         params["depth"] = a.depth * MM
-    if a.wall_restitution is not None:
-        params["wall_restitution"] = a.wall_restitution
     if a.stop_drive_at is not None:
         if a.stop_drive_at < 0:
             raise UserError(f"--stop-drive-at={a.stop_drive_at} must be >= 0 [periods]")
@@ -198,7 +205,8 @@ VARIABLE = {"width": ("width", MM), "depth": ("depth", MM),
             "piston-distance": ("piston_distance", MM), "amplitude": ("amplitude", MM),
             "frequency": ("frequency", 1.0), "partition-height": ("partition_height", MM),
             "radius": ("radius", MM), "restitution": ("restitution", 1.0),
-            "wall-restitution": ("wall_restitution", 1.0), "friction": ("friction", 1.0)}
+            "wall-restitution": ("wall_restitution", 1.0), "friction": ("friction", 1.0),
+            "tangential-restitution": ("tangential_restitution", 1.0)}
 
 
 def _vary(items) -> dict:
@@ -377,8 +385,9 @@ def _flux_matrix(a):
         elif abs(2.0 * side + diagonal - 1.0) > 1e-9:
             raise UserError(f"--side={side:g} and --diagonal={diagonal:g} do not fit the 2 x 2 "
                             "cell: 2 x side + diagonal must be 1 (give one of them)")
-    side = 0.46 if side is None else side
-    diagonal = 0.08 if diagonal is None else diagonal
+    from reduced.matrices import PAPER_DIAGONAL_SHARE, PAPER_SIDE_SHARE
+    side = PAPER_SIDE_SHARE if side is None else side
+    diagonal = PAPER_DIAGONAL_SHARE if diagonal is None else diagonal
     return reduced.lattice_flux_matrix(tuple(a.compartments), side=side, diagonal=diagonal)
 
 

@@ -40,6 +40,7 @@ import numpy as np
 from .geometry import PeriodicBox, SpaceGrainsCell
 from .params import Grains
 from .run import Run
+from .units import MM
 
 SCHEMA_VERSION = 1
 FORMAT = "granular-demon run"
@@ -495,13 +496,13 @@ def describe(rf: RunFile) -> str:
     if isinstance(c, SpaceGrainsCell):
         lx, ly = c.extent
         stop = "never" if math.isinf(c.drive_stop) else f"{c.drive_stop * c.frequency:g} periods"
-        lines.append(f"cell: {lx * 1e3:g} x {ly * 1e3:g} mm, L = {c.piston_distance * 1e3:g} mm, "
-                     f"A = {c.amplitude * 1e3:g} mm, f = {c.frequency:g} Hz, "
-                     f"h = {c.partition_height * 1e3:g} mm, compartments "
+        lines.append(f"cell: {lx / MM:g} x {ly / MM:g} mm, L = {c.piston_distance / MM:g} mm, "
+                     f"A = {c.amplitude / MM:g} mm, f = {c.frequency:g} Hz, "
+                     f"h = {c.partition_height / MM:g} mm, compartments "
                      f"{c.compartments[0]}x{c.compartments[1]}, drive stops: {stop}")
     else:
-        lines.append(f"periodic box: {c.length * 1e3:g} mm")
-    lines.append(f"grains: {g.n_grains}, R = {g.radius * 1e3:g} mm, eps = {g.restitution:g}, "
+        lines.append(f"periodic box: {c.length / MM:g} mm")
+    lines.append(f"grains: {g.n_grains}, R = {g.radius / MM:g} mm, eps = {g.restitution:g}, "
                  f"wall eps = {g.effective_wall_restitution:g}, mu = {g.friction:g}")
     lines.append(f"engine: {rf.engine} {rf.engine_options or ''}".rstrip()
                  + f", seed: {rf.seed}")
@@ -550,10 +551,10 @@ def export_xyz(path, out, *, frames=None) -> int:
             raise RunFileError(f"{path}: no snapshot and no checkpoint to export")
         data = [(c.period_index, c.time, positions_at_checkpoint(rf), np.asarray(c.state["velocities"]))]
     comp = rf.container.compartment_of
-    ex, ey, ez = _edges(rf.container) * 1e3
-    z0 = 0.0 if isinstance(rf.container, PeriodicBox) else rf.container.z_range[0] * 1e3
+    ex, ey, ez = _edges(rf.container) / MM
+    z0 = 0.0 if isinstance(rf.container, PeriodicBox) else rf.container.z_range[0] / MM
     pbc = "T T T" if isinstance(rf.container, PeriodicBox) else "F F F"
-    r_mm = rf.grains.radius * 1e3
+    r_mm = rf.grains.radius / MM
     tmp = Path(str(out) + ".tmp")
     with open(tmp, "w") as fh:
         for step, t, pos, vel in data:
@@ -561,7 +562,7 @@ def export_xyz(path, out, *, frames=None) -> int:
             fh.write(f'Lattice="{ex:.6g} 0 0 0 {ey:.6g} 0 0 0 {ez:.6g}" Origin="0 0 {z0:.6g}" '
                      'Properties=species:S:1:pos:R:3:vel:R:3:radius:R:1:compartment:I:1 '
                      f'Time={t:.9g} Step={step} pbc="{pbc}" units="pos:mm vel:m/s radius:mm"\n')
-            for p, v, c in zip(pos * 1e3, vel, comp(pos)):
+            for p, v, c in zip(pos / MM, vel, comp(pos)):
                 fh.write(f"Si {p[0]:.6f} {p[1]:.6f} {p[2]:.6f} {v[0]:.6g} {v[1]:.6g} "
                          f"{v[2]:.6g} {r_mm:g} {int(c) + 1}\n")
     os.replace(tmp, out)

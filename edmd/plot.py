@@ -8,8 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .geometry import PeriodicBox
-
-MM = 1e3
+from .units import MM
 
 
 def compartment_colours(n_compartments: int) -> list:
@@ -75,8 +74,8 @@ def frame(rf, index: int = -1):
 
 def _disks(ax, xy, radius, colour):
     from matplotlib.collections import EllipseCollection
-    d = 2 * radius * MM
-    ax.add_collection(EllipseCollection(d, d, 0.0, units="xy", offsets=xy * MM,
+    d = 2 * radius / MM
+    ax.add_collection(EllipseCollection(d, d, 0.0, units="xy", offsets=xy / MM,
                                         offset_transform=ax.transData, facecolors=[colour],
                                         edgecolors="k", linewidths=0.2))
 
@@ -102,8 +101,8 @@ def topview(positions, container, radius, fig=None, title=None):
         ix, iy = c % k, c // k
         ax = axes[m - 1 - iy, ix]
         _disks(ax, positions[comp == c, :2], radius, colours[c])
-        ax.set_xlim(ix * cx * MM, (ix + 1) * cx * MM)
-        ax.set_ylim(iy * cy * MM, (iy + 1) * cy * MM)
+        ax.set_xlim(ix * cx / MM, (ix + 1) * cx / MM)
+        ax.set_ylim(iy * cy / MM, (iy + 1) * cy / MM)
         ax.set_aspect("equal")
         ax.set_title(f"compartment {c + 1}: {int((comp == c).sum())}", fontsize="small")
         ax.tick_params(labelsize="x-small")
@@ -140,7 +139,7 @@ def _cell_edges(container):
         box.append(np.array([[0, 0, z], [lx, 0, z], [lx, ly, z], [0, ly, z], [0, 0, z]]))
     for x, y in ((0, 0), (lx, 0), (lx, ly), (0, ly)):
         box.append(np.array([[x, y, z0], [x, y, z1]]))
-    return [b * MM for b in box], [p * MM for p in partitions]
+    return [b / MM for b in box], [p / MM for p in partitions]
 
 
 def snapshot3d(positions, container, ax=None, title=None):
@@ -152,7 +151,7 @@ def snapshot3d(positions, container, ax=None, title=None):
         ax = plt.figure(figsize=(5, 6)).add_subplot(projection="3d")
     comp = container.compartment_of(positions)
     colours = compartment_colours(container.n_compartments)
-    p = positions * MM
+    p = positions / MM
     ax.scatter(p[:, 0], p[:, 1], p[:, 2], c=[colours[c] for c in comp], s=4, depthshade=True)
     box, partitions = _cell_edges(container)
     for seg in box:

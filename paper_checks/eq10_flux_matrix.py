@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from reduced.matrices import PAPER_DIAGONAL_SHARE as PAPER_DIAGONAL
+from reduced.matrices import PAPER_SIDE_SHARE as PAPER_SIDE
+
 from ._common import DIAGONAL_PAIRS, SIDE_PAIRS, Check, Context, measured_matrix, paper_sweep, verdict, within
 
-PAPER_SIDE, PAPER_DIAGONAL = 0.46, 0.08
 # +-0.04: the paper prints two digits of an average over its runs; our per-run shares move by a
 # few hundredths between gas and cluster states (the spread is printed); the statistical error
 # of the pooled estimate is ~1e-3

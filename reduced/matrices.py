@@ -26,6 +26,10 @@ __all__ = [
 ]
 
 
+#: The paper's flux shares (Eq. 10): to each side neighbour and to the diagonal one.
+PAPER_SIDE_SHARE, PAPER_DIAGONAL_SHARE = 0.46, 0.08
+
+
 def validate_flux_matrix(C, *, atol: float = 1e-9) -> np.ndarray:
     """Return C as a float array after checking the flux-matrix convention.
 
@@ -57,7 +61,9 @@ def validate_flux_matrix(C, *, atol: float = 1e-9) -> np.ndarray:
     return C
 
 
-def lattice_flux_matrix(shape=(2, 2), *, side: float = 0.46, diagonal: float = 0.08) -> np.ndarray:
+def lattice_flux_matrix(
+    shape=(2, 2), *, side: float = PAPER_SIDE_SHARE, diagonal: float = PAPER_DIAGONAL_SHARE
+) -> np.ndarray:
     """Flux matrix of a rectangular layout of compartments, from neighbour weights.
 
     Side neighbours (one step along x or y) get weight ``side``, diagonal neighbours (one
@@ -106,14 +112,8 @@ def paper_flux_matrix() -> np.ndarray:
     -------
     numpy.ndarray, (4, 4)
     """
-    return validate_flux_matrix(
-        [
-            [-1.0, 0.46, 0.46, 0.08],
-            [0.46, -1.0, 0.08, 0.46],
-            [0.46, 0.08, -1.0, 0.46],
-            [0.08, 0.46, 0.46, -1.0],
-        ]
-    )
+    s, d = PAPER_SIDE_SHARE, PAPER_DIAGONAL_SHARE
+    return validate_flux_matrix([[-1.0, s, s, d], [s, -1.0, d, s], [s, d, -1.0, s], [d, s, s, -1.0]])
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)

@@ -30,7 +30,7 @@ import edmd
 from edmd import _event_kernel as k
 from edmd import _event_queue as q
 from edmd._huge_pages import on_huge_pages
-from edmd.physics import jit
+from edmd._jit import jit
 
 TARGET_COLLISIONS_PER_S = 600_000       # issue 2: periodic elastic gas, N = 4000, phi = 0.1
 TARGET_PAPER_RUN_S = 180.0              # issue 2: N = 4200 x 1200 periods

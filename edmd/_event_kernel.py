@@ -22,8 +22,8 @@ from numba.extending import intrinsic
 
 from . import _event_queue as q
 from . import physics as ph
+from ._jit import jit, jit_inline
 from ._linked_lists import INDEX, link, unlink
-from .physics import jit, jit_inline
 
 GrainArrays = namedtuple("GrainArrays", "pos vel omega t_upd t_last count pfrom")
 CellArrays = namedtuple("CellArrays", "gcell head nxt prv ncell size origin firsts")

@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from . import physics as ph
-from .physics import jit
+from ._jit import jit
 
 
 @jit

@@ -9,8 +9,7 @@ these functions produce bit-identical event sequences.
 """
 import math
 
-import numba as nb
-
+from ._jit import jit, jit_inline
 from .params import INERTIA_FACTOR
 
 # -- layout of the geometry array (built by edmd.geometry) ---------------------------------
@@ -30,10 +29,6 @@ PISTON_MAX_ITERATIONS = 64
 WALL_SLACK = 1e-12
 
 INF = math.inf
-jit = nb.njit(cache=True, error_model="numpy")
-#: Small hot functions are inlined at numba-IR level, so that the reference counting of the
-#: arrays they take is pruned inside the caller instead of paid at every call.
-jit_inline = nb.njit(cache=True, error_model="numpy", inline="always")
 
 
 @jit_inline

@@ -9,7 +9,6 @@ is missing it first prints what is happening. ``granular-demon compile`` (or
 """
 from __future__ import annotations
 
-import os
 import sys
 import time
 
@@ -21,7 +20,8 @@ COMPILE_SECONDS = {"event": 60, "soft": 30}
 
 
 def _cache_missing(name: str) -> bool:
-    """Whether the engine's main kernel has no on-disk cache index yet (then it compiles)."""
+    """Whether the engine's main kernel has no valid on-disk cache (then it compiles): no index
+    file, or one stamped with other kernel sources (``edmd._jit``)."""
     try:
         if name == "event":
             from . import _event_kernel as kernel
@@ -31,8 +31,8 @@ def _cache_missing(name: str) -> bool:
             dispatcher = kernel.advance
         else:
             return False
-        return not os.path.exists(dispatcher._cache._cache_file._index_path)
-    except AttributeError:  # another numba version lays its cache out differently
+        return not dispatcher._cache._cache_file._load_index()
+    except (AttributeError, OSError):  # another numba version lays its cache out differently
         return True
 
 

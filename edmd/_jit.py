@@ -1,0 +1,56 @@
+"""The numba settings of the kernels, and an on-disk cache that cannot go stale.
+
+numba keys a cached function by the source of its own file only, so a kernel that inlines a
+function of another module (the event kernel inlines ``physics.py``) would load its old
+machine code after that module was edited. Here every function of the kernel modules is keyed
+by the sources of all of them (:data:`KERNEL_MODULES`): editing any one recompiles them all.
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numba as nb
+from numba.core import caching
+
+PACKAGE = Path(__file__).resolve().parent
+#: The modules whose numba functions call one another (inlined): one cache key for all.
+KERNEL_MODULES = ("_jit.py", "physics.py", "_linked_lists.py", "_event_queue.py", "_event_kernel.py",
+                  "_soft_kernel.py", "initial.py")
+
+
+def kernel_sources_hash() -> bytes:
+    """sha256 of the kernel modules' sources, as they are on disk now."""
+    digest = hashlib.sha256()
+    for name in KERNEL_MODULES:
+        digest.update(name.encode())
+        digest.update((PACKAGE / name).read_bytes())
+    return digest.digest()
+
+
+_InTree = getattr(caching, "InTreeCacheLocator", None) or getattr(caching, "_InTreeCacheLocator")
+
+
+class KernelSourcesLocator(_InTree):
+    """numba's in-tree cache (``__pycache__``) for the kernel modules, stamped with the hash of
+    all their sources instead of the function's own file."""
+
+    def get_source_stamp(self):
+        return kernel_sources_hash()
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if Path(py_file).resolve().parent != PACKAGE or Path(py_file).name not in KERNEL_MODULES:
+            return None
+        return super().from_function(py_func, py_file)
+
+
+if KernelSourcesLocator not in caching.CacheImpl._locator_classes:
+    caching.CacheImpl._locator_classes.insert(0, KernelSourcesLocator)
+
+#: Decorator of the kernels' functions: compiled once, cached on disk, numpy's error model
+#: (no zero-division checks in the hot loop).
+jit = nb.njit(cache=True, error_model="numpy")
+#: Small hot functions are inlined at numba-IR level, so that the reference counting of the
+#: arrays they take is pruned inside the caller instead of paid at every call.
+jit_inline = nb.njit(cache=True, error_model="numpy", inline="always")

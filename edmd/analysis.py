@@ -35,6 +35,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .params import ParameterError
+
 __all__ = ["DEFAULT_THRESHOLD", "KSClustering", "ks_uniform_statistic", "mean_abs_height", "reduced_heights"]
 
 #: Threshold on the raw KS statistic D between a driven gas (0.09-0.175) and a cluster
@@ -98,9 +100,9 @@ class KSClustering:
 
     def __init__(self, threshold: float = DEFAULT_THRESHOLD, min_grains: int = 20):
         if not 0 < threshold < 1:
-            raise ValueError(f"threshold={threshold!r} must lie in (0, 1)")
+            raise ParameterError(f"threshold={threshold!r} must lie in (0, 1)")
         if not (int(min_grains) == min_grains and min_grains >= 1):
-            raise ValueError(f"min_grains={min_grains!r} must be an integer >= 1")
+            raise ParameterError(f"min_grains={min_grains!r} must be an integer >= 1")
         self.threshold = float(threshold)
         self.min_grains = int(min_grains)
         self._result = None

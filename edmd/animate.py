@@ -26,6 +26,7 @@ from .geometry import PeriodicBox
 
 __all__ = ["animate"]
 
+from .params import ParameterError
 from .units import MM
 
 
@@ -36,7 +37,7 @@ def _run_file(run_or_path):
         return run_or_path
     if isinstance(run_or_path, (str, Path)):
         return read_run_file(run_or_path)
-    raise ValueError(f"run_or_path={run_or_path!r} must be a run file path or an "
+    raise ParameterError(f"run_or_path={run_or_path!r} must be a run file path or an "
                      "edmd.io.RunFile: snapshots are stored in run files (record with "
                      "Simulation.run(..., out='run.h5', snapshot_every=k))")
 
@@ -47,7 +48,7 @@ def _frame_indices(frames, n_frames: int) -> list:
     idx = [int(i) for i in frames]
     bad = [i for i in idx if not -n_frames <= i < n_frames]
     if bad or not idx:
-        raise ValueError(f"frames={list(frames)!r} must be a non-empty sequence of snapshot "
+        raise ParameterError(f"frames={list(frames)!r} must be a non-empty sequence of snapshot "
                          f"indices in [{-n_frames}, {n_frames - 1}] (the file holds "
                          f"{n_frames} snapshots)")
     return [i % n_frames for i in idx]
@@ -96,13 +97,13 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
     from .plot import compartment_colours
 
     if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
-        raise ValueError(f"fps={fps!r} must be a number > 0 [frames/s]")
+        raise ParameterError(f"fps={fps!r} must be a number > 0 [frames/s]")
     if not (isinstance(dpi, (int, np.integer)) and dpi >= 10):
-        raise ValueError(f"dpi={dpi!r} must be an integer >= 10")
+        raise ParameterError(f"dpi={dpi!r} must be an integer >= 10")
     rf = _run_file(run_or_path)
     snaps = rf.snapshots
     if len(snaps) == 0:
-        raise ValueError(f"{run_or_path}: the run file holds no snapshots; record the run with "
+        raise ParameterError(f"{run_or_path}: the run file holds no snapshots; record the run with "
                          "snapshot_every (Simulation.run(..., out=path, snapshot_every=k) or "
                          "granular-demon run --snapshot-every k) to animate it")
     idx = _frame_indices(frames, len(snaps))

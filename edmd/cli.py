@@ -22,7 +22,8 @@ import math
 import sys
 from pathlib import Path
 
-from .params import PAPER_GRAINS
+from .io import RunFileError
+from .params import PAPER_GRAINS, ParameterError
 from .units import MM
 
 PROG = "granular-demon"
@@ -75,6 +76,8 @@ def _float_pair(text: str) -> tuple[float, float]:
         lo, hi = (float(x) for x in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} must be two numbers 'lo,hi'") from None
+    if not (0 <= lo < hi < math.inf):
+        raise argparse.ArgumentTypeError(f"{text!r} must be 'lo,hi' with 0 <= lo < hi")
     return (lo, hi)
 
 
@@ -344,8 +347,11 @@ def _flux_from_args(a):
     import reduced
     from reduced.expression import check_finite, parse_flux
     if a.flux not in (None, "paper"):
-        flux = reduced.SympyFlux(*parse_flux(a.flux, name="--flux"))
-        check_finite(flux, a.n_range, label=f"--flux={a.flux!r}")
+        try:
+            flux = reduced.SympyFlux(*parse_flux(a.flux, name="--flux"))
+            check_finite(flux, a.n_range, label=f"--flux={a.flux!r}")
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
         return flux
     if a.fit:
         try:
@@ -557,7 +563,8 @@ def main(argv=None) -> int:
     try:
         a = build_parser().parse_args(argv)
         return a.func(a)
-    except (ValueError, OSError) as exc:
+    except (UserError, ParameterError, RunFileError, OSError) as exc:
+        # the user's mistakes in one line; anything else is a bug and keeps its traceback
         message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         if isinstance(exc, OSError) and exc.filename is not None and str(exc.filename) not in message:
             message = f"{exc.filename}: {message}"

@@ -11,6 +11,7 @@ from ._event_queue import new_queue
 from ._huge_pages import on_huge_pages
 from ._linked_lists import INDEX
 from .engine import LazyEngine
+from .params import ParameterError
 
 #: Cell coordinate (in cells from the origin) beyond which a grain in a periodic box is moved
 #: back by whole boxes: positions and cells are unwrapped, and cells are INDEX (int32).
@@ -69,10 +70,10 @@ class EventEngine(LazyEngine):
                  last_collision=None, stall_events=k.STALL_EVENTS, cell_factor=1.0):
         n = grains.n_grains
         if n > np.iinfo(INDEX).max:
-            raise ValueError(f"n_grains={n} must be <= {np.iinfo(INDEX).max} for the event "
+            raise ParameterError(f"n_grains={n} must be <= {np.iinfo(INDEX).max} for the event "
                              "engine (grain numbers are 32-bit)")
         if not cell_factor >= 1.0:
-            raise ValueError(f"cell_factor={cell_factor!r} must be >= 1 (cells of one diameter)")
+            raise ParameterError(f"cell_factor={cell_factor!r} must be >= 1 (cells of one diameter)")
         self.cell_factor = float(cell_factor)
         self.container, self.grains = container, grains
         self.geom = container.kernel_array()
@@ -114,7 +115,7 @@ class EventEngine(LazyEngine):
         if self.periodic:
             ncell = np.maximum(ncell, 5)
             if np.any(ext / ncell < sigma):
-                raise ValueError(f"length={g[ph.G_LX]!r} must be >= five grain diameters")
+                raise ParameterError(f"length={g[ph.G_LX]!r} must be >= five grain diameters")
         return k.CellArrays(np.empty((n, 3), INDEX), np.empty(int(np.prod(ncell)), INDEX),
                             np.empty(n, INDEX), np.empty(n, INDEX), ncell, ext / ncell, lo,
                             np.empty(27, INDEX))

@@ -7,6 +7,7 @@ import numpy as np
 
 from . import physics as ph
 from ._jit import jit
+from .params import ParameterError
 
 
 @jit
@@ -97,7 +98,7 @@ def random_positions(container, grains, rng, fillings=None) -> np.ndarray:
             fillings = np.asarray(fillings)
             if fillings.shape != (container.n_compartments,) or fillings.sum() != n or \
                     (fillings < 0).any():
-                raise ValueError(f"fillings={fillings.tolist()} must be {container.n_compartments}"
+                raise ParameterError(f"fillings={fillings.tolist()} must be {container.n_compartments}"
                                  f" non-negative integers summing to n_grains={n}")
             (kx, _), (sx, sy) = container.compartments, container.compartment_size
             regions = []
@@ -125,7 +126,7 @@ def random_positions(container, grains, rng, fillings=None) -> np.ndarray:
                 chosen = cand[idx]
                 break
         if len(chosen) != m:
-            raise ValueError(f"could not place {m} grains without overlap; lower n_grains")
+            raise ParameterError(f"could not place {m} grains without overlap; lower n_grains")
         out.append(chosen)
     return np.concatenate(out)
 

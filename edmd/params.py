@@ -14,9 +14,13 @@ INERTIA_FACTOR = 0.4
 PAPER_GRAINS = {"restitution": 0.9, "friction": 0.3, "tangential_restitution": 0.35}
 
 
+class ParameterError(ValueError):
+    """A parameter out of its allowed range; the message names it, its value and the range."""
+
+
 def _require(name: str, value, ok: bool, allowed: str) -> None:
     if not ok:
-        raise ValueError(f"{name}={value!r} is out of range: {name} must be {allowed}")
+        raise ParameterError(f"{name}={value!r} is out of range: {name} must be {allowed}")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -152,7 +156,7 @@ class SoftContact:
                     effective_mass: float | None = None) -> "SoftContact":
         """Contact of two grains (or, with ``effective_mass=m``, of a grain and a wall)."""
         if not impact_speed > 0:
-            raise ValueError(f"impact_speed={impact_speed!r} must be > 0 [m/s]")
+            raise ParameterError(f"impact_speed={impact_speed!r} must be > 0 [m/s]")
         eps = grains.restitution if restitution is None else restitution
         m_pair = grains.mass / 2.0
         stiffness = m_pair * impact_speed**2 / (grains.radius / 100.0) ** 2

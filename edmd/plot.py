@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .geometry import PeriodicBox
+from .params import ParameterError
 from .units import MM
 
 
@@ -63,7 +64,7 @@ def frame(rf, index: int = -1):
     s = rf.snapshots
     if len(s):
         if not -len(s) <= index < len(s):
-            raise ValueError(f"frame={index} is out of range: the file holds {len(s)} "
+            raise ParameterError(f"frame={index} is out of range: the file holds {len(s)} "
                              f"snapshots (frame in [{-len(s)}, {len(s) - 1}])")
         pos, t = s.position[index], float(s.time[index])
     else:

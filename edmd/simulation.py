@@ -10,7 +10,7 @@ import numpy as np
 
 from .geometry import PeriodicBox, SpaceGrainsCell
 from .initial import random_positions, random_velocities
-from .params import INERTIA_FACTOR, Grains
+from .params import INERTIA_FACTOR, Grains, ParameterError
 from .run import Run, transition_counts
 from .warmup import prepare
 
@@ -27,7 +27,7 @@ def _engine_class(engine):
     if engine == "soft":
         from .soft_engine import SoftEngine
         return SoftEngine
-    raise ValueError(f"engine={engine!r} is not known: engine must be 'event', 'soft' or "
+    raise ParameterError(f"engine={engine!r} is not known: engine must be 'event', 'soft' or "
                      "'oracle' (or an engine class)")
 
 
@@ -41,7 +41,7 @@ def split_parameters(parameters):
     kind = params.pop("container", "cell")
     containers = {"cell": SpaceGrainsCell, "box": PeriodicBox}
     if kind not in containers:
-        raise ValueError(f"container={kind!r} must be 'cell' or 'box'")
+        raise ParameterError(f"container={kind!r} must be 'cell' or 'box'")
     ccls = containers[kind]
     engine = params.pop("engine", "event")
     engine_options = params.pop("engine_options", None)
@@ -50,10 +50,10 @@ def split_parameters(parameters):
     g_names = {f.name for f in dataclasses.fields(Grains)}
     unknown = sorted(set(params) - c_names - g_names)
     if unknown:
-        raise ValueError(f"unknown parameter(s) {unknown}: allowed are {sorted(c_names | g_names)}"
+        raise ParameterError(f"unknown parameter(s) {unknown}: allowed are {sorted(c_names | g_names)}"
                          " and container, engine, engine_options, fillings")
     if "n_grains" not in params:
-        raise ValueError("n_grains is missing: it must be given (an integer >= 1)")
+        raise ParameterError("n_grains is missing: it must be given (an integer >= 1)")
     if "compartments" in params:
         params["compartments"] = tuple(params["compartments"])
     container = ccls(**{k: v for k, v in params.items() if k in c_names})
@@ -90,9 +90,9 @@ class Simulation:
                  positions=None, velocities=None, angular_velocities=None, time=0.0,
                  engine_options=None):
         if not isinstance(container, (SpaceGrainsCell, PeriodicBox)):
-            raise ValueError(f"container={container!r} must be a SpaceGrainsCell or PeriodicBox")
+            raise ParameterError(f"container={container!r} must be a SpaceGrainsCell or PeriodicBox")
         if not isinstance(grains, Grains):
-            raise ValueError(f"grains={grains!r} must be an edmd.Grains")
+            raise ParameterError(f"grains={grains!r} must be an edmd.Grains")
         container.check_grains(grains)
         cls = _engine_class(engine)
         if seed is None:   # draw one, so that every run can be repeated from its record
@@ -108,7 +108,7 @@ class Simulation:
         for name, arr in (("positions", positions), ("velocities", velocities),
                           ("angular_velocities", angular_velocities)):
             if arr is not None and np.shape(arr) != (n, 3):
-                raise ValueError(f"{name} has shape {np.shape(arr)}: it must be ({n}, 3)")
+                raise ParameterError(f"{name} has shape {np.shape(arr)}: it must be ({n}, 3)")
         self.engine_options = dict(engine_options or {})
         self.initial_fillings = None if fillings is None else tuple(int(x) for x in fillings)
         prepare(cls)   # compile time (first use) stays out of the run's rates
@@ -186,7 +186,7 @@ class Simulation:
         rf = read_run_file(path)
         if n_periods is not None:
             if not (isinstance(n_periods, (int, np.integer)) and n_periods >= rf.periods_done):
-                raise ValueError(f"n_periods={n_periods!r} must be an integer >= the "
+                raise ParameterError(f"n_periods={n_periods!r} must be an integer >= the "
                                  f"{rf.periods_done} periods already recorded")
             rf.n_periods = int(n_periods)
         remaining = rf.n_periods - rf.periods_done
@@ -201,10 +201,10 @@ class Simulation:
         :attr:`time` on (the paper's Fig. 1). The engine is rebuilt from its state."""
         period = getattr(self.container, "period", None)
         if period is None:
-            raise ValueError("stop_drive needs a driven cell (SpaceGrainsCell)")
+            raise ParameterError("stop_drive needs a driven cell (SpaceGrainsCell)")
         k = round(self.time / period)
         if abs(self.time - k * period) > 1e-9 * period:
-            raise ValueError(f"stop_drive needs a period boundary (time={self.time} s)")
+            raise ParameterError(f"stop_drive needs a period boundary (time={self.time} s)")
         self.container = dataclasses.replace(self.container, drive_stop=k * period)
         self._rebuild_engine()
 
@@ -264,19 +264,19 @@ class Simulation:
     def _sample_times(self, n_periods, duration):
         t0 = self.time
         if (n_periods is None) == (duration is None):
-            raise ValueError("give exactly one of n_periods (int >= 0) and duration (>= 0 s)")
+            raise ParameterError("give exactly one of n_periods (int >= 0) and duration (>= 0 s)")
         period = self.container.period
         if n_periods is not None:
             if period is None:
-                raise ValueError("n_periods needs a driven cell; give duration [s] for a box")
+                raise ParameterError("n_periods needs a driven cell; give duration [s] for a box")
             if not (isinstance(n_periods, (int, np.integer)) and n_periods >= 0):
-                raise ValueError(f"n_periods={n_periods!r} must be an integer >= 0")
+                raise ParameterError(f"n_periods={n_periods!r} must be an integer >= 0")
             k0 = round(t0 / period)
             if abs(t0 - k0 * period) > 1e-9 * period:
-                raise ValueError(f"n_periods needs a start on a period boundary (time={t0} s)")
+                raise ParameterError(f"n_periods needs a start on a period boundary (time={t0} s)")
             return (k0 + np.arange(1, n_periods + 1)) * period, (k0 + n_periods) * period
         if not (math.isfinite(duration) and duration >= 0):
-            raise ValueError(f"duration={duration!r} must be >= 0 [s]")
+            raise ParameterError(f"duration={duration!r} must be >= 0 [s]")
         t_end = t0 + duration
         if period is None:
             return np.array([t_end]) if duration > 0 else np.empty(0), t_end
@@ -330,11 +330,11 @@ class Simulation:
         for name, every in (("checkpoint_every", checkpoint_every),
                             ("snapshot_every", snapshot_every)):
             if not (isinstance(every, (int, np.integer)) and every >= 0):
-                raise ValueError(f"{name}={every!r} must be an integer >= 0 [periods]")
+                raise ParameterError(f"{name}={every!r} must be an integer >= 0 [periods]")
             if every and n_periods is None:
-                raise ValueError(f"{name} needs n_periods (a driven cell)")
+                raise ParameterError(f"{name} needs n_periods (a driven cell)")
             if every and out is None:
-                raise ValueError(f"{name} needs a run file (out=...)")
+                raise ParameterError(f"{name} needs a run file (out=...)")
         K = self.container.n_compartments
         S = len(samples)
         P = 0 if prior is None else prior.periods_done

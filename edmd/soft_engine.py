@@ -46,7 +46,7 @@ import numpy as np
 from . import _soft_kernel as k
 from . import physics as ph
 from .engine import Engine
-from .params import INERTIA_FACTOR, SoftContact
+from .params import INERTIA_FACTOR, ParameterError, SoftContact
 
 #: Default number of time steps per (pair) contact duration.
 STEPS_PER_CONTACT = 50
@@ -102,7 +102,7 @@ def tangential_stiffness_for(beta0, effective_mass, contact_duration, restitutio
     The inverse of :func:`sticking_tangential_restitution`.
     """
     if not -1.0 < beta0 < 0.0:
-        raise ValueError(f"beta0={beta0!r} is out of range: a soft contact without a tangential "
+        raise ParameterError(f"beta0={beta0!r} is out of range: a soft contact without a tangential "
                          "spring reaches only beta0 in (-1, 0)")
     q = INERTIA_FACTOR
     t_plus = repulsive_duration(contact_duration, restitution)
@@ -171,17 +171,17 @@ class SoftEngine(Engine):
         self.geom = container.kernel_array()
         v = container.impact_speed if impact_speed is None else float(impact_speed)
         if not v > 0:
-            raise ValueError(f"impact_speed={impact_speed!r} must be > 0 [m/s]")
+            raise ParameterError(f"impact_speed={impact_speed!r} must be > 0 [m/s]")
         self.pair_contact = SoftContact.from_grains(grains, v)
         self.wall_contact = SoftContact.from_grains(
             grains, v, restitution=grains.effective_wall_restitution, effective_mass=grains.mass)
         if not (isinstance(steps_per_contact, (int, np.integer)) and steps_per_contact >= 4):
-            raise ValueError(f"steps_per_contact={steps_per_contact!r} must be an integer >= 4")
+            raise ParameterError(f"steps_per_contact={steps_per_contact!r} must be an integer >= 4")
         t_c = self.pair_contact.contact_duration
         if dt is None:
             dt = t_c / steps_per_contact
         if not (math.isfinite(dt) and 0 < dt <= t_c / 4):
-            raise ValueError(f"dt={dt!r} is out of range: dt must be in (0, t_contact/4] = "
+            raise ParameterError(f"dt={dt!r} is out of range: dt must be in (0, t_contact/4] = "
                              f"(0, {t_c / 4:g}] [s]")
         self._dt = float(dt)
         if tangential_stiffness is None:
@@ -189,11 +189,11 @@ class SoftEngine(Engine):
             tangential_stiffness = (q / (1 + q) * self.pair_contact.effective_mass
                                     / (TANGENTIAL_RELAXATION * t_c))
         if not (math.isfinite(tangential_stiffness) and tangential_stiffness >= 0):
-            raise ValueError(f"tangential_stiffness={tangential_stiffness!r} must be >= 0 [kg/s]")
+            raise ParameterError(f"tangential_stiffness={tangential_stiffness!r} must be >= 0 [kg/s]")
         if skin is None:
             skin = SKIN * grains.radius
         if not (math.isfinite(skin) and skin >= 0):
-            raise ValueError(f"skin={skin!r} must be >= 0 [m]")
+            raise ParameterError(f"skin={skin!r} must be >= 0 [m]")
         p = np.zeros(k.S_SIZE)
         p[k.S_KN] = self.pair_contact.stiffness
         p[k.S_GAMMA] = self.pair_contact.damping
@@ -327,7 +327,7 @@ class SoftEngine(Engine):
         """Integrate up to ``t_end`` [s] with equal steps of at most :attr:`time_step`."""
         span = float(t_end) - self.time
         if span < 0:
-            raise ValueError(f"t_end={t_end!r} is before the engine's time {self.time!r} s")
+            raise ParameterError(f"t_end={t_end!r} is before the engine's time {self.time!r} s")
         if span == 0:
             return
         n_steps = max(1, math.ceil(span / self._dt * (1 - 1e-12)))

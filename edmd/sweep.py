@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .io import RunFileError, read_run_file
+from .params import ParameterError
 from .simulation import Simulation, split_parameters
 
 
@@ -168,7 +169,7 @@ def _existing(task: SweepTask):
     except RunFileError:
         return None
     if not _matches(rf, task):
-        raise ValueError(f"{path} holds a different run than this task: move it away")
+        raise ParameterError(f"{path} holds a different run than this task: move it away")
     return rf
 
 
@@ -237,14 +238,14 @@ def sweep(base: dict, vary: dict, *, seeds=(1,), n_periods: int, out_dir, execut
     >>> res.table()["mean_fillings"]                                 # doctest: +SKIP
     """
     if not vary or any(len(v) == 0 for v in vary.values()):
-        raise ValueError(f"vary={vary!r} must name at least one parameter with values")
+        raise ParameterError(f"vary={vary!r} must name at least one parameter with values")
     if not (isinstance(retries, int) and retries >= 0):
-        raise ValueError(f"retries={retries!r} must be an integer >= 0")
+        raise ParameterError(f"retries={retries!r} must be an integer >= 0")
     if not (isinstance(n_periods, (int, np.integer)) and n_periods >= 1):
-        raise ValueError(f"n_periods={n_periods!r} must be an integer >= 1")
+        raise ParameterError(f"n_periods={n_periods!r} must be an integer >= 1")
     seeds = list(seeds)
     if not seeds:
-        raise ValueError("seeds must hold at least one seed")
+        raise ParameterError("seeds must hold at least one seed")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     names = tuple(vary)

@@ -301,3 +301,16 @@ def test_a_run_without_seed_records_and_prints_the_one_it_drew(tmp_path):
     assert again.returncode == 0, again.stderr
     np.testing.assert_array_equal(edmd.load(tmp_path / "s.h5").fillings,
                                   edmd.load(tmp_path / "r.h5").fillings)
+
+
+def test_an_internal_error_keeps_its_traceback(monkeypatch, tmp_path):
+    # only the user's mistakes become one line; a bug surfaces with its traceback
+    from edmd import cli as cli_module
+
+    def broken(a):
+        raise ValueError("operands could not be broadcast together")   # as numpy would
+
+    monkeypatch.setattr(cli_module, "cmd_info", broken)
+    with pytest.raises(ValueError, match="broadcast"):
+        cli_module.main(["info", str(tmp_path / "any.h5")])
+    user_error("diagram", "--n-range", "5,1", match="0 <= lo < hi", in_process=True)

@@ -13,11 +13,15 @@ EDMD = Path(_jit.__file__).resolve().parent
 
 
 def test_every_module_with_kernels_shares_the_key():
-    # a module that decorates functions with the kernels' jit must be in the hash, or an edit of
-    # it could leave its callers' machine code stale
-    uses = {p.name for p in EDMD.glob("*.py")
-            if re.search(r"^from \._jit import|^@jit", p.read_text(), re.M)}
-    assert uses <= set(_jit.KERNEL_MODULES), uses - set(_jit.KERNEL_MODULES)
+    # a module that decorates functions with the kernels' jit, or that a kernel module imports
+    # (its functions and constants are compiled in), must be in the hash, or an edit of it could
+    # leave its callers' machine code stale
+    kernels = set(_jit.KERNEL_MODULES)
+    uses = {p.name for p in EDMD.glob("*.py") if re.search(r"^from \._jit import", p.read_text(), re.M)}
+    assert uses <= kernels, uses - kernels
+    for name in kernels:
+        imported = re.findall(r"^from \.(\w+) import|^from \. import (\w+)", (EDMD / name).read_text(), re.M)
+        assert {f"{a or b}.py" for a, b in imported} <= kernels, name
 
 
 def test_the_key_changes_with_any_kernel_source(tmp_path, monkeypatch):

@@ -153,6 +153,27 @@ def _flux_shares(cell_runs):
     return pooled, tuple(float(e) for e in err)
 
 
+def two_trap_stability(summary: dict, n_total: float = PAIR_N) -> dict:
+    """The reduced model's two-trap states at ``n_total`` with the point's fitted F and its
+    measured (symmetrised) C: for diagonal and side pairs, the largest real part of the
+    restricted Jacobian's eigenvalues [1/period] of the most stable such state (negative:
+    stable; the more negative, the faster a perturbation decays) and its shares."""
+    import reduced
+    F = reduced.PaperFlux(**summary["flux"])
+    C = reduced.lattice_flux_matrix((2, 2), side=summary["c_side"], diagonal=1 - 2 * summary["c_side"])
+    out = {}
+    for state in reduced.stationary_states(F, C, float(n_total)):
+        shares = state.fillings / n_total
+        if regime(shares) != "two traps":
+            continue
+        kind = "diagonal" if pair_kind(shares) == "diagonal" else "side"
+        rate = float(np.max(state.eigenvalues.real))
+        if kind not in out or rate < out[kind]["largest_real_eigenvalue"]:
+            out[kind] = {"largest_real_eigenvalue": rate, "stable": bool(state.stable),
+                         "shares": np.sort(shares)[::-1].round(3).tolist()}
+    return out
+
+
 def summarise_point(point, records: dict, onset_fn) -> dict:
     """Every observable of one grain point from its records ({MapRun: record})."""
     cells = [{"n_grains": r.n_grains, "seed": r.seed, "uniform_start": True,
@@ -192,6 +213,8 @@ def summarise_point(point, records: dict, onset_fn) -> dict:
                    flux_err=dict(F.uncertainty))
     except (RuntimeError, ValueError) as exc:
         out["flux_error"] = f"{type(exc).__name__}: {exc}"
+    if "flux" in out:
+        out["two_trap_states_4200"] = two_trap_stability(out)
     out["cpu_s"] = float(sum(c["stats"].get("cpu_s_this_call", 0.0) for c in cells)
                          + sum(rec["stats"].get("cpu_s", 0.0) for rec in onsets.values()))
     out["score"] = score(out)
@@ -229,13 +252,20 @@ def point_label(point: dict) -> str:
     return text
 
 
+def _pair_rates(summary) -> str:
+    states = summary.get("two_trap_states_4200") or {}
+    rates = [states[k]["largest_real_eigenvalue"] if k in states else math.nan for k in ("side", "diagonal")]
+    return " / ".join("-" if not np.isfinite(r) else f"{r:+.4f}" for r in rates)
+
+
 def table_markdown(summaries) -> str:
     """The map as a Markdown table, best score first."""
     head = ("| point | N_c1 [bracket] | N_first | N_2 | N_4 | depth at 4200 | two-trap pairs at 4200 "
-            "(diag/side-x/side-y of seeds) | c_side | c_diagonal | N_m | score | runs |")
+            "(diag/side-x/side-y of seeds) | c_side | c_diagonal | N_m | reduced model at 4200: "
+            "largest Re lambda [1/T], side / diagonal pair | score | runs |")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     paper = ("| paper | 808 (Eq. 4) | 808 | ~3000 | ~6000 | ~0.45 | mostly diagonal | 0.46 | 0.08 "
-             "| 2849 | 0 | |")
+             "| 2849 | diagonal preferred | 0 | |")
     lines.append(paper)
     for s in sorted(summaries, key=lambda s: s.get("score", math.inf)):
         br = s.get("N_c1_bracket")
@@ -249,7 +279,8 @@ def table_markdown(summaries) -> str:
             f"{s.get('seeds_4200', 0)} "
             f"| {_f(s.get('c_side', math.nan), 3, s.get('c_side_err'))} "
             f"| {_f(s.get('c_diagonal', math.nan), 3, s.get('c_diagonal_err'))} "
-            f"| {_f(s.get('N_m', math.nan), 0, s.get('N_m_err'))} | {_f(s.get('score', math.nan), 1)} "
+            f"| {_f(s.get('N_m', math.nan), 0, s.get('N_m_err'))} | {_pair_rates(s)} "
+            f"| {_f(s.get('score', math.nan), 1)} "
             f"| {s['runs_on_record']}/{s['runs_planned']} |")
     return "\n".join(lines)
 

@@ -173,7 +173,7 @@ def cell_picture(positions, container, radius, title=None):
     """The cell at one instant: a 3D snapshot beside the top views per compartment, coloured
     by compartment; returns the Figure."""
     import matplotlib.pyplot as plt
-    fig = plt.figure(figsize=(11, 5.5))
+    fig = plt.figure(figsize=(11, 5.5), layout="constrained")
     left, right = fig.subfigures(1, 2, width_ratios=(1, 1.2))
     snapshot3d(positions, container, ax=left.add_subplot(projection="3d"))
     topview(positions, container, radius, fig=right)

@@ -2,9 +2,9 @@
 
 The shared sweep of the paper's cell (2 x 2, Lambda = 30 mm, L = 50 mm, A = 5 mm, f = 10 Hz,
 h = 30 mm; the context's grains, ``edmd.Grains.paper`` by default), uniform random starts.
-Each run's state is its compartment shares
-averaged over the last 50 periods, named by :func:`paper_checks._common.regime`; the regime at
-an N is the majority over seeds. Transition points are midpoints between successive grid
+Each run's state is its compartment shares averaged over the last 50 periods, named by
+:func:`paper_checks._common.regime`; the regime at an N is the majority over seeds (the
+diagram at other grain parameters, e.g. the smooth spheres of eps = 0.9: ``calibrate``). Transition points are midpoints between successive grid
 values where the majority regime changes: N_c (homogeneous -> a trap; paper 808), N_2 (one
 trap -> two traps; paper about 3000), N_4 (back to homogeneous; paper about 6000).
 """
@@ -15,13 +15,11 @@ from collections import Counter
 import numpy as np
 
 from ._common import (
-    PAPER_CELL,
     Check,
     Context,
     final_shares,
     paper_sweep,
     regime,
-    run_tasks,
     save_shares_figure,
     verdict,
     within,
@@ -33,11 +31,6 @@ PAPER = {"N_c": 808, "N_2": 3000, "N_4": 6000}
 # region ("far more noisy", the paper) move the majority regime by up to one more half step;
 # the paper gives N_2 and N_4 only as "about"
 TOLERANCE = {"N_c": 400, "N_2": 800, "N_4": 1000}
-#: Full mode also shows the diagram of smooth spheres at eps = 0.9 (the defaults before the
-#: calibration map) at these N, seed 1, unless those are the context's grains.
-VARIANT = {"restitution": 0.9, "friction": 0.0, "tangential_restitution": 0.35}
-VARIANT_LABEL = "smooth, eps = 0.9"
-VARIANT_GRID = (1200, 2000, 2800, 3600, 4200, 5000, 6000, 7000)
 
 
 def regimes_by_n(runs):
@@ -75,14 +68,6 @@ def plot_md(ax, runs, **kw):
             kw.pop("label", None)
 
 
-def variant_runs(ctx: Context):
-    """The runs of the VARIANT grains (1200 periods, seed 1), as dicts like the shared sweep's."""
-    import edmd
-    specs = [(f"N={n}", {**PAPER_CELL, **VARIANT, "n_grains": n}, 1) for n in VARIANT_GRID]
-    return [{"n_grains": p["n_grains"], "fillings": edmd.load(path).fillings}
-            for _, p, _, path in run_tasks(ctx, "paper_cell_eps0.9_mu0", specs, n_periods=1200)]
-
-
 def run(ctx: Context) -> list[Check]:
     import matplotlib.pyplot as plt
     runs = paper_sweep(ctx)
@@ -115,21 +100,6 @@ def run(ctx: Context) -> list[Check]:
                               note=f"1200 periods, 2 seeds (1 above 7000), hard spheres, {ctx.grain_label}"))
     fig, ax = plt.subplots(figsize=(7, 4))
     plot_md(ax, runs, label="MD (uniform start)")
-    if not ctx.quick and {**VARIANT, **ctx.grains} != VARIANT:
-        other = variant_runs(ctx)
-        for r in other:
-            s = np.sort(final_shares(r))[::-1]
-            rows.append(Check("fig5_md_diagram", f"regime ({VARIANT_LABEL}) at N={r['n_grains']}",
-                              regime(s), "-", "info (variant)", "INFO",
-                              note="shares " + " ".join(f"{x:.2f}" for x in s)))
-            ax.plot([r["n_grains"]] * len(s), s, "rv", ms=5,
-                    label=f"MD, {VARIANT_LABEL}" if r is other[0] else None)
-        found_other = transitions({r["n_grains"]: regime(final_shares(r)) for r in other})
-        for key in ("N_c", "N_2", "N_4"):
-            rows.append(Check("fig5_md_diagram", f"{key} ({VARIANT_LABEL})", found_other[key],
-                              PAPER[key], "info (variant)", "INFO",
-                              note="1 seed, 1200 periods, grid " +
-                                   " ".join(str(n) for n in VARIANT_GRID)))
     for key, v in PAPER.items():
         ax.axvline(v, color="grey", ls="--", lw=0.8)
     ax.plot([], [], color="grey", ls="--", lw=0.8, label="paper: N_c, N_2, N_4")

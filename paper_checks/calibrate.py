@@ -325,6 +325,44 @@ def plot_map(summaries):
     return fig
 
 
+def pooled_pairs(summaries) -> dict:
+    """Two-trap finals at N = 4200 pooled over the points: counts by kind, the diagonal share
+    against the 1/3 of a random pair and side-x against side-y (a fair coin), with 95 %
+    Clopper-Pearson intervals and two-sided binomial p-values."""
+    from scipy.stats import binomtest
+    counts = Counter()
+    for s in summaries:
+        counts.update(s.get("pairs_4200", {}))
+    total = sum(counts.values())
+    out = {"counts": dict(counts), "two_trap_finals": total}
+    if total:
+        test = binomtest(counts["diagonal"], total, 1 / 3)
+        ci = test.proportion_ci(0.95)
+        out["diagonal_share"] = (counts["diagonal"] / total, ci.low, ci.high, test.pvalue)
+    sides = counts["side-x"] + counts["side-y"]
+    if sides:
+        test = binomtest(counts["side-x"], sides, 0.5)
+        ci = test.proportion_ci(0.95)
+        out["side_x_share"] = (counts["side-x"] / sides, ci.low, ci.high, test.pvalue)
+    return out
+
+
+def pairs_markdown(pairs: dict) -> str:
+    c = pairs["counts"]
+    lines = [f"Two-trap finals at N = 4200, pooled over the points: {pairs['two_trap_finals']} "
+             f"(diagonal {c.get('diagonal', 0)}, side across x = Lambda/2 {c.get('side-x', 0)}, "
+             f"side across y = Lambda/2 {c.get('side-y', 0)})."]
+    if "diagonal_share" in pairs:
+        f, lo, hi, p = pairs["diagonal_share"]
+        lines.append(f"Diagonal share {f:.2f} (95 % interval {lo:.2f}-{hi:.2f}) against the 1/3 of a "
+                     f"random pair: p = {p:.2g}.")
+    if "side_x_share" in pairs:
+        f, lo, hi, p = pairs["side_x_share"]
+        lines.append(f"Side pairs across x = Lambda/2: {f:.2f} of the side pairs ({lo:.2f}-{hi:.2f}) "
+                     f"against 1/2: p = {p:.2g}.")
+    return " ".join(lines)
+
+
 def onset_table_markdown(summaries) -> str:
     """D, piston contacts per grain and period and state of every onset run, by point."""
     lines = ["| point | N | D (last third) | piston contacts / grain / period | densest bin, "
@@ -347,9 +385,10 @@ def run(ctx: Context) -> list:
     if not ctx.cached:
         compute(runs, ctx.run_dir("calibrate"), jobs=ctx.jobs)
     summaries = map_summary(ctx, runs)
+    pairs = pooled_pairs(summaries)
     (ctx.out / "calibrate_table.md").write_text(
-        "# calibration map\n\n" + table_markdown(summaries) + "\n\n## one-compartment onset runs\n\n"
-        + onset_table_markdown(summaries) + "\n")
+        "# calibration map\n\n" + table_markdown(summaries) + "\n\n" + pairs_markdown(pairs)
+        + "\n\n## one-compartment onset runs\n\n" + onset_table_markdown(summaries) + "\n")
     (ctx.out / "calibrate_summary.json").write_text(json.dumps(summaries, indent=1, default=_json))
     ctx.save(plot_map(summaries), "calibrate")
     done = sum(s["runs_on_record"] for s in summaries)
@@ -364,6 +403,10 @@ def run(ctx: Context) -> list:
                                f"N_2 {s.get('N_2', math.nan):.0f}, N_4 {s.get('N_4', math.nan):.0f}, "
                                f"c {s.get('c_side', math.nan):.3f}/{s.get('c_diagonal', math.nan):.3f}, "
                                f"N_m {s.get('N_m', math.nan):.0f}, runs {s['runs_on_record']}/{s['runs_planned']}"))
+    rows.append(Check("calibrate", "two-trap pairs at N = 4200 (diagonal, side-x, side-y), pooled",
+                      tuple(pairs["counts"].get(k, 0) for k in ("diagonal", "side-x", "side-y")),
+                      "mostly diagonal", "info (binomial tests in the note)", "INFO",
+                      note=pairs_markdown(pairs)))
     cells_ok = all(np.all(rec["fillings"].sum(axis=1) == r.n_grains)
                    for r in runs if r.kind == "cell"
                    for rec in [load_record(ctx.run_dir("calibrate"), r)] if rec is not None)

@@ -4,8 +4,9 @@ The shared sweep of the paper's cell (2 x 2, Lambda = 30 mm, L = 50 mm, A = 5 mm
 h = 30 mm; the context's grains, ``edmd.Grains.paper`` by default), uniform random starts.
 Each run's state is its compartment shares averaged over the last 50 periods, named by
 :func:`paper_checks._common.regime`; the regime at an N is the majority over seeds (the
-diagram at other grain parameters, e.g. the smooth spheres of eps = 0.9: ``calibrate``). Transition points are midpoints between successive grid
-values where the majority regime changes: N_c (homogeneous -> a trap; paper 808), N_2 (one
+diagram at other grain parameters, e.g. the smooth spheres of eps = 0.9: ``calibrate``).
+Transition points are midpoints between successive grid values where the majority regime
+changes: N_c (homogeneous -> a trap; paper 808), N_2 (one
 trap -> two traps; paper about 3000), N_4 (back to homogeneous; paper about 6000).
 """
 from __future__ import annotations

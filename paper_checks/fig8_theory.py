@@ -108,7 +108,8 @@ def run(ctx: Context) -> list[Check]:
     fig = ax.figure
     if "paper_sweep" in ctx.cache or not ctx.quick:
         from .fig5_md_diagram import plot_md
-        plot_md(ax, paper_sweep(ctx), label="MD")
+        plot_md(ax, paper_sweep(ctx), label="MD (final shares)")
+        ax.legend(fontsize="small", loc="upper right")
     ax.set_xlim(0, N_MAX)
     ax.set_title(f"theory ({source})", fontsize="small")
     ctx.save(fig, "fig8_theory")

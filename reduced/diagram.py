@@ -275,7 +275,6 @@ class BifurcationDiagram:
         matplotlib.axes.Axes
         """
         import matplotlib.pyplot as plt
-        from matplotlib.lines import Line2D
 
         ax = plt.gca() if ax is None else ax
         stable_style, unstable_style = {"color": "0.35", "lw": 2.5}, {"color": "k", "lw": 0.7}
@@ -287,7 +286,9 @@ class BifurcationDiagram:
                 style = stable_style if stable[a] else unstable_style
                 for i in range(shares.shape[1]) if compartments is None else compartments:
                     ax.plot(n[segment], shares[segment, i], solid_capstyle="butt", **style)
-        handles = [Line2D([], [], label="stable", **stable_style), Line2D([], [], label="unstable", **unstable_style)]
+        # empty proxies carry the legend's entries, so that a caller's labelled artists join it
+        ax.plot([], [], label="stable", **stable_style)
+        ax.plot([], [], label="unstable", **unstable_style)
         if show_points:
             markers = {"fold": "v", "branch": "o", "hopf": "s", "kink": "x"}
             points = self.unique_points()
@@ -301,11 +302,9 @@ class BifurcationDiagram:
                     mfc="none",
                     color="C3",
                 )
-            handles += [
-                Line2D([], [], ls="none", marker=markers.get(k, "x"), mfc="none", color="C3", label=f"{k} point")
-                for k in sorted({p.kind for p in points})
-            ]
-        ax.legend(handles=handles, fontsize="small", loc="upper right")
+            for kind in sorted({p.kind for p in points}):
+                ax.plot([], [], ls="none", marker=markers.get(kind, "x"), mfc="none", color="C3", label=f"{kind} point")
+        ax.legend(fontsize="small", loc="upper right")
         ax.set_xlim(*self.n_range)
         ax.set_ylim(0, 1)
         ax.set_xlabel("N [grains]")

@@ -44,7 +44,7 @@ def main(argv=None):
 
     # 1. The molecular-dynamics run on the 3 x 3 cell.
     cell = edmd.SpaceGrainsCell(width=45e-3, compartments=(3, 3))
-    sim = edmd.Simulation(cell, edmd.Grains(n_grains=args.grains), seed=args.seed)
+    sim = edmd.Simulation(cell, edmd.Grains.paper(args.grains), seed=args.seed)
     run = sim.run(n_periods=args.periods, progress=False)
     print(run)
 

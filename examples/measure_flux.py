@@ -36,7 +36,7 @@ def record_runs(grains_list, periods, seed):
     cell = edmd.SpaceGrainsCell()
     fillings, transitions = [], []
     for n in grains_list:
-        run = edmd.Simulation(cell, edmd.Grains(n_grains=n), seed=seed).run(
+        run = edmd.Simulation(cell, edmd.Grains.paper(n), seed=seed).run(
             n_periods=periods, progress=False)
         print(run)
         fillings.append(run.fillings)

@@ -39,7 +39,7 @@ def main(argv=None):
 
     # The paper's cell and grains; every number inside the library is SI.
     cell = edmd.SpaceGrainsCell()            # 30 x 30 mm, L = 50 mm, A = 5 mm, 10 Hz, h = 30 mm
-    grains = edmd.Grains(n_grains=args.grains)  # R = 0.5 mm, eps = 0.9, smooth
+    grains = edmd.Grains.paper(args.grains)  # R = 0.5 mm, the calibrated eps and mu
     sim = edmd.Simulation(cell, grains, seed=args.seed)
 
     # Record into a run file if asked: checkpoints make the run resumable, snapshots animatable.

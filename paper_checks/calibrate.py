@@ -86,7 +86,8 @@ def map_runs(points, *, quick: bool = False):
     """Every run of the map for these grain points, in stages.
 
     0: one-compartment onsets (seed 1); 1 and 2: the two halves of the four-compartment grid
-    (seed 1); 3: seeds 2 and 3 at N = 4200; 4: seed 2 on the whole grid.
+    (seed 1); 3: seeds 2 and 3 at N = 4200; 4: seed 2 on the whole grid. (5 and 6, around the
+    best point once these are done: :func:`refinement_runs`.)
     """
     if quick:
         out = []
@@ -102,6 +103,39 @@ def map_runs(points, *, quick: bool = False):
         out += [_cell(p, n, 1, 2) for n in CELL_GRID_SECOND]
         out += [_cell(p, PAIR_N, s, 3) for s in (2, 3)]
         out += [_cell(p, n, 2, 4) for n in CELL_GRID_FIRST + CELL_GRID_SECOND if n != PAIR_N]
+    return out
+
+
+#: Around the best point: the springless law's beta0 (about 0, ``edmd.soft_engine``), the wall
+#: restitution -+, and the TC time x 0.4 and x 4 (the soft contact lasts 2.5e-5 s).
+VARIANTS = ({"tangential_restitution": 0.0}, {"wall_restitution": -0.1}, {"wall_restitution": +0.05},
+            {"tc": 1e-5}, {"tc": 1e-4})
+#: Seeds at N = 4200 for the pair statistics at the best point and at smooth eps = 0.9.
+PAIR_SEEDS = tuple(range(1, 11))
+
+
+def variant_points(best: dict) -> list:
+    """The grain points of the variants around ``best`` (a point's parameter dict)."""
+    out = []
+    for change in VARIANTS:
+        extra = dict(best)
+        for key, value in change.items():
+            if key == "wall_restitution":
+                value = round(min(best["restitution"] + value, 1.0), 6)
+            extra[key] = value
+        out.append(tuple(sorted(extra.items())))
+    return out
+
+
+def refinement_runs(best: dict) -> list:
+    """Stage 5: the variants' onsets, first grid half and N = 4200 seeds 2-3; stage 6: ten seeds
+    at N = 4200 at the best point and at smooth eps = 0.9."""
+    out = []
+    for p in variant_points(best):
+        out += [MapRun(r.kind, r.parameters, r.seed, r.n_periods, 5) for r in map_runs([p])
+                if r.stage in (0, 1, 3)]
+    for p in (tuple(sorted(best.items())), grain_point(0.9, 0.0)):
+        out += [_cell(p, PAIR_N, s, 6) for s in PAIR_SEEDS]
     return out
 
 
@@ -379,12 +413,22 @@ def run(ctx: Context) -> list:
     rows; the best-scoring point against ``edmd.Grains.paper``."""
     import json
 
+    from edmd.params import PAPER_GRAINS
+
     from ._common import Check, verdict
     points = [grain_point(0.9, 0.0), grain_point(0.9, 0.3)] if ctx.quick else base_points()
     runs = map_runs(points, quick=ctx.quick)
     if not ctx.cached:
         compute(runs, ctx.run_dir("calibrate"), jobs=ctx.jobs)
     summaries = map_summary(ctx, runs)
+    base_done = all(s["runs_on_record"] == s["runs_planned"] for s in summaries)
+    best = min(summaries, key=lambda s: s.get("score", math.inf))
+    if not ctx.quick:   # the refinement around the best point, once the base map is complete
+        refine = refinement_runs(best["point"])
+        if not ctx.cached and base_done:
+            compute(refine, ctx.run_dir("calibrate"), jobs=ctx.jobs)
+        runs = runs + refine
+        summaries = map_summary(ctx, runs)
     pairs = pooled_pairs(summaries)
     (ctx.out / "calibrate_table.md").write_text(
         "# calibration map\n\n" + table_markdown(summaries) + "\n\n" + pairs_markdown(pairs)
@@ -403,6 +447,14 @@ def run(ctx: Context) -> list:
                                f"N_2 {s.get('N_2', math.nan):.0f}, N_4 {s.get('N_4', math.nan):.0f}, "
                                f"c {s.get('c_side', math.nan):.3f}/{s.get('c_diagonal', math.nan):.3f}, "
                                f"N_m {s.get('N_m', math.nan):.0f}, runs {s['runs_on_record']}/{s['runs_planned']}"))
+    chosen = dict(grain_point(PAPER_GRAINS["restitution"], PAPER_GRAINS["friction"],
+                              PAPER_GRAINS["tangential_restitution"]))
+    rows.append(Check("calibrate", "edmd.Grains.paper is the best-scoring base point",
+                      point_label(chosen), point_label(best["point"]), "the same point",
+                      verdict(chosen == best["point"]) if base_done and not ctx.quick else "INFO",
+                      note=("" if base_done and not ctx.quick else "the base map is not complete yet; ")
+                      + f"best score {best.get('score', math.nan):.2f}, Grains.paper's "
+                      f"{next((s.get('score', math.nan) for s in summaries if s['point'] == chosen), math.nan):.2f}"))
     rows.append(Check("calibrate", "two-trap pairs at N = 4200 (diagonal, side-x, side-y), pooled",
                       tuple(pairs["counts"].get(k, 0) for k in ("diagonal", "side-x", "side-y")),
                       "mostly diagonal", "info (binomial tests in the note)", "INFO",

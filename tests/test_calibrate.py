@@ -106,3 +106,16 @@ def test_quick_map(tmp_path):
     assert "| paper |" in (tmp_path / "calibrate_table.md").read_text()
     ctx.cached = True
     assert [r.line() for r in calibrate.run(ctx)] == [r.line() for r in rows]   # from the records
+
+
+def test_refinement_around_the_best_point():
+    best = dict(calibrate.grain_point(0.9, 0.3))
+    variants = [dict(p) for p in calibrate.variant_points(best)]
+    assert len(variants) == len(calibrate.VARIANTS)
+    for v in variants:   # each variant changes one parameter of the best point
+        changed = {k for k in v if v[k] != best.get(k)}
+        assert len(changed) == 1, v
+    assert {"wall_restitution": 0.8} in [{k: v[k]} for v in variants for k in v if k == "wall_restitution"]
+    runs = calibrate.refinement_runs(best)
+    assert len({r.name for r in runs}) == len(runs)
+    assert sum(r.stage == 6 for r in runs) == 2 * len(calibrate.PAIR_SEEDS)

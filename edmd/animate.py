@@ -7,11 +7,11 @@ view (x, y) and a side view (x, z, seen along y, with the pistons at their posit
 that instant and the partition walls), and the fillings n_i against t / T drawn up to the
 frame's time. The GIF is written with matplotlib's ``PillowWriter``.
 
-matplotlib is imported when :func:`animate` is called, not with the module.
+matplotlib is imported when :func:`animate` is called, not with the module. With a run file
+recorded with snapshots (``granular-demon run ... --snapshot-every 5 --out run.h5``)::
 
->>> from edmd.animate import animate                     # doctest: +SKIP
->>> animate("run.h5", out="run.gif", fps=10)             # doctest: +SKIP
-PosixPath('run.gif')
+    from edmd.animate import animate
+    animate("run.h5", out="run.gif", fps=10)      # -> PosixPath('run.gif')
 """
 from __future__ import annotations
 

@@ -458,11 +458,8 @@ def _read(f, path: Path) -> RunFile:
 
 
 def load(path) -> Run:
-    """The :class:`~edmd.Run` recorded in a run file (verified; see :func:`read_run_file`).
-
-    >>> import edmd                                   # doctest: +SKIP
-    >>> edmd.load("run.h5").fillings                  # doctest: +SKIP
-    """
+    """The :class:`~edmd.Run` recorded in a run file (verified; see :func:`read_run_file`),
+    e.g. ``edmd.load("run.h5").fillings``."""
     return read_run_file(path).run
 
 

@@ -232,10 +232,12 @@ def sweep(base: dict, vary: dict, *, seeds=(1,), n_periods: int, out_dir, execut
 
     Examples
     --------
-    >>> import edmd                                                  # doctest: +SKIP
-    >>> res = edmd.sweep({}, {"n_grains": [100, 200]}, seeds=[1, 2], n_periods=20,
-    ...                  out_dir="sweep")                            # doctest: +SKIP
-    >>> res.table()["mean_fillings"]                                 # doctest: +SKIP
+    Two numbers of grains, two seeds each, into the folder ``sweep`` (a rerun skips them)::
+
+        import edmd
+        res = edmd.sweep({}, {"n_grains": [100, 200]}, seeds=[1, 2], n_periods=20,
+                         out_dir="sweep")
+        res.table()["mean_fillings"]
     """
     if not vary or any(len(v) == 0 for v in vary.values()):
         raise ParameterError(f"vary={vary!r} must name at least one parameter with values")

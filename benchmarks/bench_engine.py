@@ -94,9 +94,11 @@ def bench_box(n, phi, collisions_per_grain=20, repeats=3):
     return run.stats, max(cpu_rates), float(np.median(cpu_rates)), max(wall_rates)
 
 
-def bench_cell(n, n_periods):
-    sim = edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains(n_grains=n), seed=1)
-    timed(sim, n_periods=1)
+def bench_cell(n, n_periods, grains=None):
+    """The paper's cell from a uniform start (compiled before the clock starts: edmd.warmup),
+    smooth grains unless ``grains`` is given."""
+    grains = edmd.Grains(n_grains=n) if grains is None else grains
+    sim = edmd.Simulation(edmd.SpaceGrainsCell(), grains, seed=1)
     run, wall, cpu = timed(sim, n_periods=n_periods)
     return run.stats, wall, cpu, run
 
@@ -327,10 +329,12 @@ def main():
             print(f"\nN = 1e6 grains in a periodic box: peak RSS {total:.2f} GB "
                   f"(+{delta:.2f} GB for the engine; target 2 GB)")
     if args.paper or not args.quick:
-        st, wall, cpu, run = bench_cell(4200, 1200)
-        print(f"\npaper run N = 4200 x 1200 periods: {wall:.0f} s wall, {cpu:.0f} s cpu "
-              f"(target {TARGET_PAPER_RUN_S:.0f} s: ratio {cpu / TARGET_PAPER_RUN_S:.2f}); "
-              f"{st['events'] / 1200:.3g} events/period, final fillings {run.fillings[-1].tolist()}")
+        for label, grains in (("Grains.paper", edmd.Grains.paper(4200)), ("smooth, eps = 0.9", None)):
+            st, wall, cpu, run = bench_cell(4200, 1200, grains)
+            print(f"\npaper run N = 4200 x 1200 periods ({label}): {wall:.0f} s wall, {cpu:.0f} s cpu "
+                  f"(target {TARGET_PAPER_RUN_S:.0f} s: ratio {cpu / TARGET_PAPER_RUN_S:.2f}); "
+                  f"{st['events'] / 1200:.3g} events/period, fillings after 1200 periods "
+                  f"{run.fillings[-1].tolist()}", flush=True)
 
 
 if __name__ == "__main__":

@@ -1,19 +1,32 @@
-"""What every engine shows of its grains: the state at :attr:`time` and cumulative counts.
+"""The engine contract: what :class:`~edmd.Simulation` needs of every engine.
 
-Subclasses hold ``pos``, ``vel``, ``omega`` (n, 3) arrays, ``time`` [s], ``counters`` and a
-``_count_names`` function turning the counters into the common ``stats`` dict.
+An engine is built as ``cls(container, grains, positions, velocities, angular_velocities,
+time=..., **state, **options)``, advances with :meth:`Engine.advance`, gives back everything
+needed to rebuild it exactly with :meth:`Engine.state` (checkpoints, ``stop_drive``), and
+holds ``pos``, ``vel``, ``omega`` (n, 3) arrays, ``time`` [s], an int64 ``counters`` array and
+a ``_count_names`` function turning the counters into the common ``stats`` dict.
 """
 from __future__ import annotations
+
+from abc import ABC, abstractmethod
 
 import numpy as np
 
 from . import physics as ph
 
 
-class Engine:
+class Engine(ABC):
     """Base of the event-driven, oracle and soft-sphere engines."""
 
     name = ""
+
+    @abstractmethod
+    def advance(self, t_end: float) -> None:
+        """Advance the grains to ``t_end`` [s] and stop the clock there."""
+
+    @abstractmethod
+    def state(self) -> dict:
+        """Keyword arguments of the constructor that rebuild this engine exactly."""
 
     def _current_positions(self) -> np.ndarray:
         return self.pos.copy()
@@ -45,6 +58,14 @@ class Engine:
 
 class LazyEngine(Engine):
     """An event-driven engine: each grain's position is stored at its own update time."""
+
+    def state(self) -> dict:
+        """Positions at their update times, velocities, spins, the clock, the last collision
+        of each grain (TC rule) and the piston search progress: an exact rebuild."""
+        return {"positions": self.pos.copy(), "update_times": self.t_upd.copy(),
+                "velocities": self.vel.copy(), "angular_velocities": self.omega.copy(),
+                "time": self.time, "last_collision": self.t_last.copy(),
+                "piston_progress": self.pfrom.copy()}
 
     def _current_positions(self) -> np.ndarray:
         p = self.pos + self.vel * (self.time - self.t_upd)[:, None]

@@ -153,9 +153,3 @@ class EventEngine(LazyEngine):
         return {"event.tc": float(self.params[k.P_TC]), "event.cell_factor": self.cell_factor,
                 "event.cells": tuple(int(c) for c in self.C.ncell)}
 
-    def state(self) -> dict:
-        """Everything needed to rebuild this engine exactly (see :meth:`from_state`)."""
-        return {"positions": self.pos.copy(), "update_times": self.t_upd.copy(),
-                "velocities": self.vel.copy(), "angular_velocities": self.omega.copy(),
-                "time": self.time, "last_collision": self.t_last.copy(),
-                "piston_progress": self.pfrom.copy()}

@@ -38,7 +38,7 @@ import h5py
 import numpy as np
 
 from .geometry import PeriodicBox, SpaceGrainsCell
-from .params import Grains
+from .params import Grains, ParameterError
 from .run import Run
 from .units import MM
 
@@ -463,12 +463,31 @@ def load(path) -> Run:
     return read_run_file(path).run
 
 
-def save_run(path, run: Run, container, grains, *, engine: str = "event", seed=None) -> None:
-    """Write a :class:`~edmd.Run` alone (no checkpoint, no snapshots) to a run file."""
-    rf = RunFile(container=container, grains=grains, engine=engine, run=run,
-                 snapshots=Snapshots.empty(grains.n_grains), seed=seed,
+def save_run(path, run: Run) -> None:
+    """Write a :class:`~edmd.Run` alone (no checkpoint, no snapshots) to a run file; the
+    container, grains, engine and seed are the ones its metadata records."""
+    container, grains = _objects_of(run.metadata)
+    seed = run.metadata.get("seed")
+    rf = RunFile(container=container, grains=grains, engine=run.metadata["engine"], run=run,
+                 snapshots=Snapshots.empty(grains.n_grains),
+                 seed=seed if isinstance(seed, (int, np.integer)) else None,
                  n_periods=run.n_samples, complete=True)
     write_run_file(path, rf)
+
+
+def _objects_of(metadata: dict):
+    """The container and grains a run's metadata describes."""
+    kinds = {"SpaceGrainsCell": SpaceGrainsCell, "PeriodicBox": PeriodicBox}
+    if metadata.get("container") not in kinds or "engine" not in metadata:
+        raise ParameterError("the run's metadata does not say its container and engine: save it "
+                             "with Simulation.run(..., out=path) instead")
+    fields = {}
+    for prefix, cls in (("container.", kinds[metadata["container"]]), ("grains.", Grains)):
+        values = {k[len(prefix):]: v for k, v in metadata.items() if k.startswith(prefix)}
+        if "compartments" in values:
+            values["compartments"] = tuple(int(x) for x in values["compartments"])
+        fields[prefix] = cls(**values)
+    return fields["container."], fields["grains."]
 
 
 def positions_at_checkpoint(rf: RunFile) -> np.ndarray:

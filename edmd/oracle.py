@@ -26,7 +26,8 @@ class OracleEngine(LazyEngine):
     _count_names = staticmethod(_counter_dict)
 
     def __init__(self, container, grains, positions, velocities, angular_velocities=None,
-                 time=0.0, log_size=0):
+                 time=0.0, log_size=0, update_times=None, piston_progress=None,
+                 last_collision=None):
         n = grains.n_grains
         self.container, self.grains = container, grains
         self.geom = container.kernel_array()
@@ -39,10 +40,13 @@ class OracleEngine(LazyEngine):
         self.omega = (np.zeros((n, 3)) if angular_velocities is None
                       else np.array(angular_velocities, dtype=float).reshape(n, 3))
         self.time = float(time)
-        self.t_upd = np.full(n, self.time)
-        self.t_last = np.full(n, -math.inf)
+        self.t_upd = (np.full(n, self.time) if update_times is None
+                      else np.array(update_times, dtype=float).reshape(n))
+        self.t_last = (np.full(n, -math.inf) if last_collision is None
+                       else np.array(last_collision, dtype=float).reshape(n))
         self.count = np.zeros(n, np.int64)
-        self.pfrom = np.full((n, 2), self.time)
+        self.pfrom = (np.full((n, 2), self.time) if piston_progress is None
+                      else np.array(piston_progress, dtype=float).reshape(n, 2))
         self.counters = np.zeros(k.C_SIZE, np.int64)
         self.log_size = log_size
         self.log: list[tuple] = []

@@ -60,10 +60,11 @@ class Run:
                 f"K={self.n_compartments}, final fillings={self.fillings[-1].tolist()}, "
                 f"events={self.stats.get('events')})")
 
-    def save(self, path, container, grains, *, engine: str = "event", seed=None) -> None:
-        """Write this run (no checkpoint, no snapshots) to an HDF5 run file (:mod:`edmd.io`)."""
+    def save(self, path) -> None:
+        """Write this run (no checkpoint, no snapshots) to an HDF5 run file (:mod:`edmd.io`);
+        its container, grains, engine and seed come from :attr:`metadata`."""
         from .io import save_run
-        save_run(path, self, container, grains, engine=engine, seed=seed)
+        save_run(path, self)
 
     @classmethod
     def load(cls, path) -> "Run":

@@ -194,8 +194,19 @@ def test_xyz_export(straight, tmp_path):
 def test_run_save_and_load(tmp_path):
     sim = _sim()
     run = sim.run(1)
-    run.save(tmp_path / "r.h5", sim.container, sim.grains)
+    run.save(tmp_path / "r.h5")
     assert np.array_equal(edmd.Run.load(tmp_path / "r.h5").fillings, run.fillings)
+    rf = edmd.read_run_file(tmp_path / "r.h5")   # the run's own container, grains, engine, seed
+    assert (rf.container, rf.grains, rf.engine, rf.seed) == (sim.container, sim.grains, "event", sim.seed)
+
+
+def test_a_soft_run_saves_as_soft(tmp_path):
+    sim = edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains(n_grains=20, friction=0.3), seed=3,
+                          engine="soft")
+    run = sim.run(duration=2e-4)
+    run.save(tmp_path / "s.h5")
+    rf = edmd.read_run_file(tmp_path / "s.h5")
+    assert rf.engine == "soft" and rf.grains == sim.grains
 
 
 def test_not_plain_parameter_is_refused(tmp_path):

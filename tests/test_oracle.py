@@ -44,3 +44,21 @@ def test_kernel_matches_oracle_event_by_event(name):
     if len(a) < n_log:                         # the whole run was logged: same final state
         np.testing.assert_array_equal(fast.positions, slow.positions)
         np.testing.assert_array_equal(fast.velocities, slow.velocities)
+
+
+def test_oracle_supports_the_whole_simulation_front(tmp_path):
+    # the engine contract: stop_drive, checkpointed run files and resume work on the oracle as
+    # on the event engine, with the same samples (the event sequences are the same)
+    runs = {}
+    for engine in ("oracle", "event"):
+        sim = edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains(n_grains=30), seed=2, engine=engine)
+        sim.run(n_periods=2)
+        sim.stop_drive()
+        path = tmp_path / f"{engine}.h5"
+        sim.run(n_periods=3, out=path, checkpoint_every=1)
+        runs[engine] = edmd.load(path)
+        assert edmd.read_run_file(path).checkpoint.engine == engine
+    np.testing.assert_array_equal(runs["oracle"].fillings, runs["event"].fillings)
+    np.testing.assert_array_equal(runs["oracle"].transitions, runs["event"].transitions)
+    longer = edmd.Simulation.resume(tmp_path / "oracle.h5", n_periods=4)
+    assert longer.n_samples == 4

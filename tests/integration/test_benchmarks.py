@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-_path = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_engine.py"
+_path = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_engine.py"
 _spec = importlib.util.spec_from_file_location("bench_engine", _path)
 bench = sys.modules.setdefault("bench_engine", importlib.util.module_from_spec(_spec))
 _spec.loader.exec_module(bench)         # registered first: numba's cache finds it again

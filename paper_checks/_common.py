@@ -74,6 +74,25 @@ def within(ours, paper, tol) -> bool:
     return bool(np.isfinite(ours) and abs(ours - paper) <= tol)
 
 
+#: Grain parameters in texts: field, its name in labels and in folder names, its value when
+#: absent (None: left out).
+_GRAIN_TEXT = (("restitution", "eps", "eps", 0.9), ("friction", "mu", "mu", 0.0),
+               ("tangential_restitution", "beta0", "beta", None),
+               ("wall_restitution", "eps_w", "epsw", None), ("tc", "t_c", "tc", None))
+
+
+def grains_text(grains: dict, *, tag: bool = False) -> str:
+    """eps and mu, beta0 for rough grains, and any other grain change, as
+    ``eps = 0.9, mu = 0.3, beta0 = 0.35`` or, with ``tag``, ``eps0.9_mu0.3_beta0.35``."""
+    parts = []
+    for key, label, short, absent in _GRAIN_TEXT:
+        value = grains.get(key, absent)
+        if value is None or (key == "tangential_restitution" and not grains.get("friction", 0.0) > 0):
+            continue
+        parts.append(f"{short}{value:g}" if tag else f"{label} = {value:g}")
+    return ("_" if tag else ", ").join(parts)
+
+
 @dataclass
 class Context:
     """Where and how the checks run; caches runs and measured F and C between checks.
@@ -114,21 +133,12 @@ class Context:
     @property
     def grain_tag(self) -> str:
         """The grain parameters in a folder name, e.g. ``eps0.9_mu0.3_beta0.35``."""
-        g = self.grains
-        tag = f"eps{g.get('restitution', 0.9):g}_mu{g.get('friction', 0.0):g}"
-        if g.get("friction", 0.0) > 0:
-            tag += f"_beta{g.get('tangential_restitution', 0.35):g}"
-        return tag + "".join(f"_{k}{v:g}" for k, v in sorted(g.items())
-                             if k not in ("restitution", "friction", "tangential_restitution"))
+        return grains_text(self.grains, tag=True)
 
     @property
     def grain_label(self) -> str:
         """The grain parameters as text for notes and titles."""
-        g = self.grains
-        text = f"eps = {g.get('restitution', 0.9):g}, mu = {g.get('friction', 0.0):g}"
-        if g.get("friction", 0.0) > 0:
-            text += f", beta0 = {g.get('tangential_restitution', 0.35):g}"
-        return text
+        return grains_text(self.grains)
 
     def parameters(self, geometry: dict, n_grains: int, **changes) -> dict:
         """SI run parameters: ``geometry``, the context's grains (with ``changes``), N."""

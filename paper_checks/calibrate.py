@@ -42,7 +42,7 @@ from collections import Counter
 
 import numpy as np
 
-from ._common import DIAGONAL_PAIRS, ONE_COMPARTMENT, PAPER_CELL, Context, final_shares, fit_flux, regime
+from ._common import DIAGONAL_PAIRS, ONE_COMPARTMENT, PAPER_CELL, Context, final_shares, fit_flux, grains_text, regime
 from ._map_runs import MapRun, compute, load_record
 
 EPS_GRID = (0.8, 0.85, 0.9, 0.95)
@@ -277,13 +277,8 @@ def _f(x, digits=0, err=None):
 
 
 def point_label(point: dict) -> str:
-    text = f"eps {point['restitution']:g}, mu {point['friction']:g}"
-    if point["friction"] > 0:
-        text += f", beta0 {point['tangential_restitution']:g}"
-    for key, short in (("wall_restitution", "eps_w"), ("tc", "t_c")):
-        if key in point:
-            text += f", {short} {point[key]:g}"
-    return text
+    """A grain point as text (``eps = 0.9, mu = 0.3, beta0 = 0.35``)."""
+    return grains_text(point)
 
 
 def _pair_rates(summary) -> str:

@@ -121,14 +121,21 @@ def run(ctx: Context) -> list[Check]:
     import matplotlib.pyplot as plt
     configs = _configs(ctx)
     rows = []
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4))
+    main_grid = configs["main"]["grid"]
+    cmap = plt.cm.viridis
+    norm = plt.Normalize(min(main_grid), max(main_grid))
+
+    def colour(n):
+        return cmap(norm(n))
     all_results = {}
     for tag, cfg in configs.items():
         res = measure(ctx, cfg, tag.replace("=", ""))
         all_results[tag] = res
         for r in res:
             if tag == "main":
-                ax.plot(r["periods"], r["D"], lw=0.8, label=f"N={r['n']} s{r['seed']}")
+                ax.plot(r["periods"], r["D"], lw=0.6, color=colour(r["n"]),
+                        ls="-" if r["seed"] == 1 else "--")
         nc, half, frac = onset(res)
         grid = sorted(frac)
         ax2.plot(grid, [frac[n] for n in grid], "o-", label=f"eps={cfg['eps']}")
@@ -164,10 +171,13 @@ def run(ctx: Context) -> list[Check]:
             rows.append(Check("criterion", f"N_c at {tag}", nc, PAPER_NC, "info (eps dependence)", "INFO",
                               note=f"bracket +-{half:g}" if np.isfinite(nc) else
                               f"no bracket on {sorted(frac)}: clustered fractions {list(frac.values())}"))
-    ax.axhline(THRESHOLD, color="k", lw=1)
+    ax.axhline(THRESHOLD, color="k", lw=1, label=f"threshold {THRESHOLD:g}")
+    ax.plot([], [], color="0.3", lw=0.6, label="seed 1")
+    ax.plot([], [], color="0.3", lw=0.6, ls="--", label="seed 2")
+    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, label="N (main grid)")
     ax.set_xlabel("t / T")
     ax.set_ylabel("KS statistic D (max over 4 phases)")
-    ax.legend(fontsize="x-small", ncol=2)
+    ax.legend(fontsize="x-small", loc="upper right")
     ax.set_title("one compartment 15 x 15 mm, L = 25 mm")
     ax2.axvline(PAPER_NC, color="grey", ls="--", label="paper N_c = 808")
     ax2.set_xlabel("N")

@@ -96,7 +96,7 @@ def run(ctx: Context) -> list[Check]:
                     transform=ax.get_xaxis_transform())
     ax.set_xlabel("t [s]")
     ax.set_ylabel("D")
-    ax.legend(fontsize="small", loc="center left")
+    ax.legend(fontsize="small", loc="upper left")
     ctx.save(fig, "fig1_ks")
     rows = [
         # a dynamical cluster exists while driven: D of the last 2 s above the threshold

@@ -98,7 +98,9 @@ def run(ctx: Context) -> list[Check]:
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     sel = cnt >= 5
     a1.plot(n[sel], stats.mean_outflow[sel], "k.", ms=2, label="<X_n> (MD)")
-    x = np.linspace(1, max(n.max(), 2 * F.capacity), 800)
+    # the fit drawn over the measured fillings and a little beyond (past 2 N_m it is the
+    # paper's unmeasured extrapolation, which would squash the data)
+    x = np.linspace(1, max(1.15 * n[sel].max(), 1.1 * F.capacity), 800)
     a1.plot(x, F(x), color="tab:blue", label="fit F(n), Eqs. 8-9")
     a1.axvline(F.capacity, color="grey", ls="--", lw=0.8, label=f"N_m = {F.capacity:.0f}")
     a1.set_ylabel("<X_n> [grains/period]")
@@ -106,6 +108,7 @@ def run(ctx: Context) -> list[Check]:
     a2.plot(n[sel], p[sel], "k.", ms=2, label="p_n (MD)")
     a2.plot(x, F.escape_probability(x), color="tab:green", label="fit p*_n")
     a2.set_xlabel("n")
+    a2.set_xlim(0, x[-1])
     a2.set_ylabel("p_n")
     a2.legend(fontsize="small")
     ctx.save(fig, "fig6_flux")

@@ -23,7 +23,8 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass
+import zipfile
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +35,11 @@ PROFILE_BINS = 25
 PHASES = (0.0, 0.25, 0.5, 0.75)
 #: Periods per block of the summed squared speeds per height bin (``v2_sum`` [m^2/s^2]).
 KE_BLOCK = 10
+#: The event engine's raw counter columns, as an onset record's ``counters`` holds them
+#: (``edmd._event_kernel.C_*`` order; the wall column counts faces only, without edges).
+COUNTER_NAMES = ("events", "pair_collisions", "wall_face_collisions", "edge_collisions",
+                 "piston_collisions", "cell_crossings", "horizon_events", "stale_events",
+                 "tc_collisions")
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,7 +60,7 @@ class MapRun:
     parameters: tuple
     seed: int
     n_periods: int
-    stage: int = 0
+    stage: int = field(default=0, compare=False)   # when it runs, not what it is
 
     @property
     def params(self) -> dict:
@@ -107,7 +113,7 @@ def load_record(folder: Path, run: MapRun):
                 return None
             rec = {k: f[k] for k in f.files if k not in ("identity", "stats")}
             rec["stats"] = json.loads(str(f["stats"]))
-    except (OSError, ValueError, KeyError):
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):   # damaged: redo it
         return None
     return rec
 
@@ -147,7 +153,9 @@ def _onset_run(run: MapRun, folder: Path) -> None:
     zc = np.empty((P, Q), np.float32)
     hist = np.empty((P, Q, B), np.int16)
     ke = np.zeros(((P + KE_BLOCK - 1) // KE_BLOCK, Q, B))
-    counters = np.empty((P, len(sim.engine.counters)), np.int64)
+    if len(sim.engine.counters) != len(COUNTER_NAMES):
+        raise RuntimeError("the event engine's counters changed: update COUNTER_NAMES")
+    counters = np.empty((P, len(COUNTER_NAMES)), np.int64)
     t0 = time.process_time()
     for k in range(P):
         for q in (1, 2, 3, 0):
@@ -161,7 +169,7 @@ def _onset_run(run: MapRun, folder: Path) -> None:
             ke[k // KE_BLOCK, q] += np.bincount(b, weights=v2, minlength=B)
         counters[k] = sim.engine.counters
     stats = {**{k: int(v) for k, v in sim.engine.stats.items() if isinstance(v, (int, np.integer))},
-             "cpu_s": time.process_time() - t0, "counter_names": list(sim.engine.stats)}
+             "cpu_s": time.process_time() - t0, "counter_names": list(COUNTER_NAMES)}
     _save_record(record_path(folder, run), run, stats, D=D, mean_height=zc, hist=hist,
                  v2_sum=ke.astype(np.float32), counters=counters)
 
@@ -180,6 +188,7 @@ def compute(runs, folder, *, jobs: int = 2, echo=print) -> int:
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    runs = list(dict.fromkeys(runs))        # a run planned twice (two stages) runs once
     todo = [r for r in runs if load_record(folder, r) is None]
     # lower stages first; inside a stage the costliest first (the pool stays busy)
     todo.sort(key=lambda r: (r.stage, -r.cost))

@@ -7,7 +7,7 @@ with our engine, how the paper's MD observables move with them:
   with beta0 = 0.35; friction acts on walls, partitions and pistons as on grains), then, around
   the best point, beta0 = 0 (the value the paper's springless law of Eq. 3 maps to,
   ``edmd.soft_engine.sticking_tangential_restitution``), a lower and a higher wall restitution
-  and a longer TC time;
+  and a shorter and a longer TC time;
 - for each point: the one-compartment onset N_c1, the four-compartment MD diagram after 1200
   periods from the uniform start (regimes on 12 N in [400, 10000]) with its thresholds
   N_first-trap, N_2, N_4, the flux function of Fig. 6 (fit of Eqs. 8-9), the flux shares C, and
@@ -115,9 +115,12 @@ PAIR_SEEDS = tuple(range(1, 11))
 
 
 def variant_points(best: dict) -> list:
-    """The grain points of the variants around ``best`` (a point's parameter dict)."""
+    """The grain points of the variants around ``best`` (a point's parameter dict); beta0 is
+    not varied for smooth grains, which do not use it."""
     out = []
     for change in VARIANTS:
+        if "tangential_restitution" in change and not best["friction"] > 0:
+            continue
         extra = dict(best)
         for key, value in change.items():
             if key == "wall_restitution":
@@ -134,7 +137,7 @@ def refinement_runs(best: dict) -> list:
     for p in variant_points(best):
         out += [MapRun(r.kind, r.parameters, r.seed, r.n_periods, 5) for r in map_runs([p])
                 if r.stage in (0, 1, 3)]
-    for p in (tuple(sorted(best.items())), grain_point(0.9, 0.0)):
+    for p in dict.fromkeys((tuple(sorted(best.items())), grain_point(0.9, 0.0))):
         out += [_cell(p, PAIR_N, s, 6) for s in PAIR_SEEDS]
     return out
 
@@ -184,7 +187,7 @@ def _flux_shares(cell_runs):
     pooled = shares(reduced.estimate_flux_matrix([r["transitions"] for r in cell_runs]))
     per_run = np.array([shares(reduced.estimate_flux_matrix(r["transitions"])) for r in cell_runs])
     err = per_run.std(axis=0, ddof=1) / math.sqrt(len(per_run)) if len(per_run) > 1 else (math.nan,) * 2
-    return pooled, tuple(float(e) for e in err)
+    return pooled, tuple(float(e) for e in err)   # err: the spread over runs / sqrt(runs)
 
 
 def two_trap_stability(summary: dict, n_total: float = PAIR_N) -> dict:
@@ -249,7 +252,8 @@ def summarise_point(point, records: dict, onset_fn) -> dict:
         out["flux_error"] = f"{type(exc).__name__}: {exc}"
     if "flux" in out:
         out["two_trap_states_4200"] = two_trap_stability(out)
-    out["cpu_s"] = float(sum(c["stats"].get("cpu_s_this_call", 0.0) for c in cells)
+    # run time: a cell run's wall time summed over its resumes, an onset run's CPU time
+    out["cpu_s"] = float(sum(c["stats"].get("wall_time_s", 0.0) for c in cells)
                          + sum(rec["stats"].get("cpu_s", 0.0) for rec in onsets.values()))
     out["score"] = score(out)
     return out
@@ -260,7 +264,7 @@ def map_summary(ctx: Context, runs) -> list[dict]:
     from .onset import onset_from_records
     folder = ctx.run_dir("calibrate")
     by_point = {}
-    for r in runs:
+    for r in dict.fromkeys(runs):   # a run planned in two stages counts once
         key = tuple((k, v) for k, v in r.parameters if k in _GRAIN_KEYS)
         by_point.setdefault(key, {})[r] = load_record(folder, r)
     return [summarise_point(p, recs, onset_from_records) for p, recs in by_point.items()]
@@ -332,7 +336,7 @@ def plot_map(summaries):
               ("N_m", "N_m (fit of Eqs. 8-9)", 2849), ("depth_4200", "two-trap depth at N = 4200", 0.45))
     fig, axes = plt.subplots(2, 4, figsize=(15, 6.5), sharex=True)
     base = [s for s in summaries if set(s["point"]) <= {"restitution", "friction", "tangential_restitution"}
-            and (s["point"]["friction"] == 0 or s["point"]["tangential_restitution"] == BETA0)]
+            and s["point"]["tangential_restitution"] == BETA0]
     mus = sorted({s["point"]["friction"] for s in base})
     colors = plt.cm.viridis(np.linspace(0, 0.9, max(len(mus), 1)))
     for ax, (key, title, paper) in zip(axes.flat, panels):
@@ -434,7 +438,7 @@ def run(ctx: Context) -> list:
     planned = sum(s["runs_planned"] for s in summaries)
     rows = [Check("calibrate", "map runs on record", done, planned, "all", verdict(done == planned),
                   note=f"{len(summaries)} grain points; "
-                       f"{sum(s.get('cpu_s', 0) for s in summaries) / 3600:.1f} CPU hours")]
+                       f"{sum(s.get('cpu_s', 0) for s in summaries) / 3600:.1f} hours of run time")]
     for s in sorted(summaries, key=lambda s: s.get("score", math.inf)):
         rows.append(Check("calibrate", f"score at {point_label(s['point'])}", s.get("score", math.nan),
                           0, "info (lower is better)", "INFO",
@@ -470,8 +474,9 @@ def _quick_rows(summaries) -> list:
     rows = []
     for s in summaries:
         states = {st["n"]: st for st in s.get("onset_states", [])}
-        # measured (300 periods): N = 200 is a gas for smooth spheres at eps = 0.9 (D 0.14) and
-        # below the crossover for mu = 0.3 (D 0.17); N = 1400 clusters in both (D 0.6 and 0.29)
+        # measured (60 periods, the quick runs): N = 200 is a gas for smooth spheres at eps = 0.9
+        # (D 0.14) and below the crossover for mu = 0.3 (D 0.14); N = 1400 clusters in both (D 0.6
+        # and 0.3)
         gas, cluster = QUICK_ONSET
         ok = gas in states and cluster in states and not states[gas]["clustered"] \
             and states[cluster]["clustered"]

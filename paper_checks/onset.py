@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._map_runs import PROFILE_BINS
+from ._map_runs import PHASES, PROFILE_BINS
 
 
 def record_state(run, rec, threshold: float) -> dict:
@@ -48,7 +48,7 @@ def record_state(run, rec, threshold: float) -> dict:
     piston = np.diff(rec["counters"][:, names.index("piston_collisions")])[2 * P // 3 - 1:]
     per_grain = float(piston.mean() / run.n_grains)
     # local packing fraction of the densest height bin (per period, largest over the phases)
-    phases = np.arange(4) / 4
+    phases = np.asarray(PHASES)
     gap = p["piston_distance"] - 2 * p["amplitude"] * np.sin(2 * np.pi * phases)
     grain = 4 / 3 * np.pi * rec_radius(p) ** 3
     phi = rec["hist"][tail] * grain / (p["width"] ** 2 * gap[None, :, None] / PROFILE_BINS)

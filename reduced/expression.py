@@ -134,20 +134,39 @@ def _check_size(tree) -> None:
         node, depth = stack.pop()
         count += 1
         if count > MAX_NODES:
-            raise _Refused(f"more than {MAX_NODES} terms")
+            raise _Refused(f"more than {MAX_NODES} syntax nodes (names, numbers, operators)")
         if depth > MAX_DEPTH:
             raise _Refused(f"nested deeper than {MAX_DEPTH} levels")
         stack.extend((child, depth + 1) for child in ast.iter_child_nodes(node))
 
 
 def _fold(value) -> float:
-    if isinstance(value, complex) or not math.isfinite(value):
+    if isinstance(value, complex):
+        if value.imag != 0:
+            raise _Refused("a constant part is not a finite real number")
+        value = value.real
+    if not math.isfinite(value):
         raise _Refused("a constant part is not a finite real number")
     return float(value)
 
 
 def _build(node, n):
-    """A sympy expression, or a float where the sub-tree has no n."""
+    """A sympy expression, or a float where the value does not depend on n.
+
+    sympy simplifies as it builds (``n - n`` is 0, ``Max(-n, 2)`` is 2 for n >= 0), so a
+    sub-tree with n may still be a number: it is folded to a float too, before anything is
+    built on it, so that no exact power of a huge integer is ever formed.
+    """
+    value = _build_node(node, n)
+    if isinstance(value, float) or value.free_symbols:
+        return value
+    try:
+        return _fold(complex(value.evalf()))
+    except (TypeError, ValueError, OverflowError):
+        raise _Refused(f"the constant {ast.unparse(node)} is not a finite real number") from None
+
+
+def _build_node(node, n):
     if isinstance(node, ast.Constant):
         if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
             raise _Refused(f"{node.value!r} is not a number")
@@ -170,7 +189,7 @@ def _build(node, n):
                 return _fold(_OPERATORS[type(node.op)](a, b))
             except OverflowError:
                 raise _Refused(
-                    f"the constant {ast.unparse(node.left)}**{b:.0f} overflows"
+                    f"the constant {ast.unparse(node.left)}**{b:.10g} overflows"
                     if isinstance(node.op, ast.Pow)
                     else f"the constant {ast.unparse(node)} overflows"
                 ) from None

@@ -29,7 +29,12 @@ from reduced.expression import MAX_NODES, check_finite, parse_flux
         ("log(-1) + n", "not a finite real"),
         ("exp(n, n)", "takes one argument"),
         ("'a' + n", "is not a number"),
-        ("+".join(["n"] * 150), f"more than {MAX_NODES} terms"),
+        ("+".join(["n"] * 150), f"more than {MAX_NODES} syntax nodes"),
+        # sympy simplifies n - n to 0 while building: such numbers are folded in floats too
+        ("2**(n-n+1e5)", "overflows"),
+        ("((n-n+2)**100)**100", "overflows"),
+        ("9**(n-n+9**9)", "overflows"),
+        ("n**(n-n+1000)", "exponent larger"),
         ("-" * 120 + "n", "deeper"),
     ],
 )

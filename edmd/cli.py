@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import itertools
 import json
 import math
 import sys
@@ -44,6 +45,8 @@ def _layout(text: str) -> tuple[int, int]:
         k, m = (int(x) for x in text.lower().split("x"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} must look like 2x2 (columns x rows)") from None
+    if k < 1 or m < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must have at least one column and one row")
     return (k, m)
 
 
@@ -133,8 +136,6 @@ def _parameters(a) -> dict:
     if a.depth is not None:
         params["depth"] = a.depth * MM
     if a.stop_drive_at is not None:
-        if a.stop_drive_at < 0:
-            raise UserError(f"--stop-drive-at={a.stop_drive_at} must be >= 0 [periods]")
         params["drive_stop"] = a.stop_drive_at / a.frequency if a.frequency > 0 else math.inf
     if a.fillings is not None:
         params["fillings"] = tuple(a.fillings)
@@ -234,9 +235,17 @@ def cmd_sweep(a) -> int:
     vary = {"n_grains": a.grains, **_vary(a.vary)}
     from .simulation import split_parameters
     with _in_paper_units(a):   # every run's parameters checked before the sweep starts
-        for n in a.grains:
-            container, grains, *_ = split_parameters({**params, "n_grains": n})
-            container.check_grains(grains)
+        options = {key: (name, factor) for name, (key, factor) in VARIABLE.items()}
+        for combo in itertools.product(*vary.values()):
+            try:
+                container, grains, *_ = split_parameters({**params, **dict(zip(vary, combo))})
+                container.check_grains(grains)
+            except ValueError as exc:
+                if not set(vary) - {"n_grains"}:
+                    raise
+                run = ", ".join(f"{options[k][0]}={v / options[k][1]:g}" for k, v in zip(vary, combo)
+                                if k in options)
+                raise UserError(f"--vary: the run with {run} is out of range ({exc})") from None
     executor = client = None
     if a.dask is not None:
         from dask.distributed import Client, LocalCluster
@@ -364,7 +373,10 @@ def _flux_from_args(a):
         keys = ("c1", "c2", "p", "capacity", "sigma_over_area")
         if not all(isinstance(values.get(k), (int, float)) for k in keys):
             raise UserError(f"--fit={a.fit} must hold the numbers {', '.join(keys)}")
-        return reduced.PaperFlux(**{k: float(values[k]) for k in keys})
+        try:
+            return reduced.PaperFlux(**{k: float(values[k]) for k in keys})
+        except ValueError as exc:
+            raise UserError(f"--fit={a.fit}: {exc}") from None
     return reduced.example_paper_flux()
 
 
@@ -400,7 +412,13 @@ def _flux_matrix(a):
 def cmd_diagram(a) -> int:
     flux = _flux_from_args(a)
     import reduced
-    d = reduced.bifurcation_diagram(flux, _flux_matrix(a), n_range=a.n_range)
+    try:
+        C = _flux_matrix(a)
+    except ValueError as exc:      # a layout or shares reduced cannot build a matrix from
+        if isinstance(exc, UserError):
+            raise
+        raise UserError(f"--compartments={a.compartments[0]}x{a.compartments[1]}: {exc}") from None
+    d = reduced.bifurcation_diagram(flux, C, n_range=a.n_range)
     print(repr(d))
     print(d.format_points())
     if a.out:

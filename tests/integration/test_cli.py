@@ -314,3 +314,15 @@ def test_an_internal_error_keeps_its_traceback(monkeypatch, tmp_path):
     with pytest.raises(ValueError, match="broadcast"):
         cli_module.main(["info", str(tmp_path / "any.h5")])
     user_error("diagram", "--n-range", "5,1", match="0 <= lo < hi", in_process=True)
+
+
+def test_layouts_and_varied_values_that_cannot_be_built_are_refused(tmp_path):
+    user_error("diagram", "--compartments", "1x1", match="--compartments=1x1", in_process=True)
+    user_error("diagram", "--compartments", "1x3", "--side", "0", match="no neighbour", in_process=True)
+    user_error("diagram", "--compartments", "0x2", match="at least one column", in_process=True)
+    user_error("sweep", "--grains", "10", "--periods", "1", "--vary", "radius=9", "--out-dir",
+               tmp_path / "s", match="the run with radius=9 is out of range", in_process=True)
+    fit = tmp_path / "fit.json"
+    fit.write_text('{"kind": "paper", "c1": 0.9, "c2": 0.9, "p": 0.2, "capacity": 100,'
+                   ' "sigma_over_area": 0.0035}')
+    user_error("diagram", "--fit", fit, match="c1 + c2 must be <= 1", in_process=True)

@@ -29,12 +29,9 @@ def kernel_sources_hash() -> bytes:
     return digest.digest()
 
 
-_InTree = getattr(caching, "InTreeCacheLocator", None) or getattr(caching, "_InTreeCacheLocator")
-
-
-class KernelSourcesLocator(_InTree):
-    """numba's in-tree cache (``__pycache__``) for the kernel modules, stamped with the hash of
-    all their sources instead of the function's own file."""
+class _KernelSourcesStamp:
+    """Mixed into numba's cache locators: for the kernel modules only, the source stamp is the
+    hash of all their sources instead of the function's own file."""
 
     def get_source_stamp(self):
         return kernel_sources_hash()
@@ -46,8 +43,19 @@ class KernelSourcesLocator(_InTree):
         return super().from_function(py_func, py_file)
 
 
-if KernelSourcesLocator not in caching.CacheImpl._locator_classes:
-    caching.CacheImpl._locator_classes.insert(0, KernelSourcesLocator)
+def _register() -> None:
+    """Put a stamped twin before each of numba's source-file locators, in numba's own order
+    (``NUMBA_CACHE_DIR``, then ``__pycache__``, then the per-user cache for a read-only
+    install), so that wherever numba would cache a kernel, it is stamped with all sources."""
+    originals = [c for c in caching.CacheImpl._locator_classes
+                 if not issubclass(c, _KernelSourcesStamp)
+                 and issubclass(c, caching._SourceFileBackedLocatorMixin)]
+    twins = [type(f"KernelSources{c.__name__}", (_KernelSourcesStamp, c), {}) for c in originals]
+    caching.CacheImpl._locator_classes[:0] = twins
+
+
+if not any(issubclass(c, _KernelSourcesStamp) for c in caching.CacheImpl._locator_classes):
+    _register()
 
 #: Decorator of the kernels' functions: compiled once, cached on disk, numpy's error model
 #: (no zero-division checks in the hot loop).

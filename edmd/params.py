@@ -8,9 +8,9 @@ from dataclasses import dataclass
 #: Moment of inertia of a solid sphere in units of m R^2.
 INERTIA_FACTOR = 0.4
 
-#: Grain parameters that best reproduce the paper's MD observables, chosen by the score of the
-#: calibration map (``python -m paper_checks calibrate``; the map, the score and the choice are
-#: in paper_checks/README.md). The paper states none of them.
+#: Grain parameters that reproduce the paper's MD observables, from the calibration map
+#: (``python -m paper_checks calibrate``; the map, its score and where the choice stands are in
+#: paper_checks/README.md and the README). The paper states none of them.
 PAPER_GRAINS = {"restitution": 0.9, "friction": 0.3, "tangential_restitution": 0.35}
 
 
@@ -87,7 +87,9 @@ class Grains:
         {0.8, 0.85, 0.9, 0.95} and mu in {0, 0.1, 0.2, 0.3, 0.5}, the one-compartment onset, the
         four-compartment diagram after 1200 periods, the flux function and the flux shares, and
         scored each point by its distance to the paper's numbers in units of the paper checks'
-        tolerances; these parameters scored best (see paper_checks/README.md).
+        tolerances: every rough point reproduces the paper's diagram, no smooth one does. These
+        parameters are in the best group of its first pass (one seed, which does not yet
+        separate the rough points); the complete map decides (README, paper_checks/README.md).
 
         Parameters
         ----------

@@ -180,11 +180,13 @@ def _work(run: MapRun, folder: str) -> tuple[str, float]:
     return run.name, time.perf_counter() - t0
 
 
-def compute(runs, folder, *, jobs: int = 2, echo=print) -> int:
+def compute(runs, folder, *, jobs: int = 2, echo=print) -> dict:
     """Run every map run that has no record in ``folder`` yet, lower stages first.
 
     Records are written the moment a run ends, so an interrupted call loses at most the runs in
-    progress (a cell run resumes from its last checkpoint). Returns the number of runs made.
+    progress (a cell run resumes from its last checkpoint). A run that fails is reported and
+    the others go on (a rerun tries it again). Returns ``{"made": count, "failed": {name:
+    error}}``.
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -192,28 +194,33 @@ def compute(runs, folder, *, jobs: int = 2, echo=print) -> int:
     todo = [r for r in runs if load_record(folder, r) is None]
     # lower stages first; inside a stage the costliest first (the pool stays busy)
     todo.sort(key=lambda r: (r.stage, -r.cost))
+    failed = {}
     if not todo:
-        return 0
+        return {"made": 0, "failed": failed}
     echo(f"calibration map: {len(runs) - len(todo)} of {len(runs)} runs on record, "
          f"{len(todo)} to run in {folder}")
     t0 = time.perf_counter()
-    failed = []
+
+    def report(i, run, outcome):
+        if isinstance(outcome, Exception):
+            failed[run.name] = f"{type(outcome).__name__}: {outcome}"
+            echo(f"  [{i}/{len(todo)}] {run.name} FAILED: {failed[run.name]}")
+        else:
+            echo(f"  [{i}/{len(todo)}] {run.name}: {outcome:.0f} s "
+                 f"(elapsed {time.perf_counter() - t0:.0f} s)")
+        sys.stdout.flush()
+
     if jobs <= 1:
         for i, r in enumerate(todo, 1):
-            name, s = _work(r, str(folder))
-            echo(f"  [{i}/{len(todo)}] {name}: {s:.0f} s")
-        return len(todo)
-    with cf.ProcessPoolExecutor(max_workers=jobs) as ex:
-        futures = {ex.submit(_work, r, str(folder)): r for r in todo}
-        for i, f in enumerate(cf.as_completed(futures), 1):
             try:
-                name, s = f.result()
-            except Exception as exc:  # reported; the other runs go on, a rerun tries it again
-                failed.append(futures[f].name)
-                echo(f"  [{i}/{len(todo)}] {futures[f].name} FAILED: {type(exc).__name__}: {exc}")
-                continue
-            echo(f"  [{i}/{len(todo)}] {name}: {s:.0f} s (elapsed {time.perf_counter() - t0:.0f} s)")
-            sys.stdout.flush()
-    if failed:
-        raise RuntimeError(f"{len(failed)} map run(s) failed (rerun to retry): {', '.join(failed)}")
-    return len(todo)
+                outcome = _work(r, str(folder))[1]
+            except Exception as exc:  # noqa: BLE001 - reported, the others go on
+                outcome = exc
+            report(i, r, outcome)
+    else:
+        with cf.ProcessPoolExecutor(max_workers=jobs) as ex:
+            futures = {ex.submit(_work, r, str(folder)): r for r in todo}
+            for i, f in enumerate(cf.as_completed(futures), 1):
+                exc = f.exception()
+                report(i, futures[f], exc if exc is not None else f.result()[1])
+    return {"made": len(todo) - len(failed), "failed": failed}

@@ -417,15 +417,16 @@ def run(ctx: Context) -> list:
     from ._common import Check, verdict
     points = [grain_point(0.9, 0.0), grain_point(0.9, 0.3)] if ctx.quick else base_points()
     runs = map_runs(points, quick=ctx.quick)
+    failed = {}
     if not ctx.cached:
-        compute(runs, ctx.run_dir("calibrate"), jobs=ctx.jobs)
+        failed.update(compute(runs, ctx.run_dir("calibrate"), jobs=ctx.jobs)["failed"])
     summaries = map_summary(ctx, runs)
     base_done = all(s["runs_on_record"] == s["runs_planned"] for s in summaries)
     best = min(summaries, key=lambda s: s.get("score", math.inf))
     if not ctx.quick:   # the refinement around the best point, once the base map is complete
         refine = refinement_runs(best["point"])
         if not ctx.cached and base_done:
-            compute(refine, ctx.run_dir("calibrate"), jobs=ctx.jobs)
+            failed.update(compute(refine, ctx.run_dir("calibrate"), jobs=ctx.jobs)["failed"])
         runs = runs + refine
         summaries = map_summary(ctx, runs)
     pairs = pooled_pairs(summaries)
@@ -446,6 +447,9 @@ def run(ctx: Context) -> list:
                                f"N_2 {s.get('N_2', math.nan):.0f}, N_4 {s.get('N_4', math.nan):.0f}, "
                                f"c {s.get('c_side', math.nan):.3f}/{s.get('c_diagonal', math.nan):.3f}, "
                                f"N_m {s.get('N_m', math.nan):.0f}, runs {s['runs_on_record']}/{s['runs_planned']}"))
+    if failed:   # a run that fails is a bug of the engine until shown otherwise
+        rows.append(Check("calibrate", "map runs that failed", len(failed), 0, "none", "FAIL",
+                          note="; ".join(f"{k}: {v}" for k, v in failed.items())[:600]))
     chosen = dict(grain_point(PAPER_GRAINS["restitution"], PAPER_GRAINS["friction"],
                               PAPER_GRAINS["tangential_restitution"]))
     rows.append(Check("calibrate", "edmd.Grains.paper is the best-scoring base point",

@@ -45,12 +45,16 @@ def test_records_are_reused_only_for_the_same_parameters(tmp_path):
     onset = calibrate._cell(point, 60, 1, 0, ONE_COMPARTMENT, 3, "onset")
     cell = calibrate._cell(point, 40, 1, 1, periods=3)
     said = []
-    assert compute([onset, cell], tmp_path, jobs=1, echo=said.append) == 2
+    assert compute([onset, cell], tmp_path, jobs=1, echo=said.append) == {"made": 2, "failed": {}}
     rec = load_record(tmp_path, cell)
     assert rec["fillings"].shape == (4, 4) and np.all(rec["fillings"].sum(axis=1) == 40)
     assert load_record(tmp_path, onset)["hist"].shape == (3, 4, 25)
-    assert compute([onset, cell], tmp_path, jobs=1, echo=said.append) == 0   # a rerun skips
+    assert compute([onset, cell], tmp_path, jobs=1, echo=said.append)["made"] == 0   # a rerun skips
     assert not list(tmp_path.glob("*.h5"))                                   # only records stay
+    # a run that fails is reported, the others go on
+    bad = calibrate._cell(point, 10**6, 1, 1, periods=3)
+    out = compute([bad, cell], tmp_path, jobs=1, echo=said.append)
+    assert out["made"] == 0 and bad.name in out["failed"] and "n_grains" in out["failed"][bad.name]
     # a record whose parameters differ from the run's is not read (and is redone)
     other = MapRun(cell.kind, cell.parameters, 2, cell.n_periods, cell.stage)
     record_path(tmp_path, other).write_bytes(record_path(tmp_path, cell).read_bytes())

@@ -255,6 +255,16 @@ def regime(shares) -> str:
     return "three traps"
 
 
+def pair_kind(shares) -> str:
+    """Which two compartments of the 2 x 2 cell hold the two largest shares: ``diagonal``,
+    ``side-x`` (across the partition x = Lambda/2: compartments 0-1 or 2-3) or ``side-y``
+    (across y = Lambda/2: 0-2 or 1-3); index ix + 2 iy."""
+    a, b = sorted(np.argsort(np.asarray(shares))[-2:].tolist())
+    if (a, b) in DIAGONAL_PAIRS:
+        return "diagonal"
+    return "side-x" if b - a == 1 else "side-y"
+
+
 def save_shares_figure(ctx: Context, fig, ax, name: str, title: str, **title_kw) -> None:
     """Label an n_i / N against N plot, add its legend and save it as ``name``."""
     ax.set_xlabel("N")

@@ -42,7 +42,7 @@ from collections import Counter
 
 import numpy as np
 
-from ._common import DIAGONAL_PAIRS, ONE_COMPARTMENT, PAPER_CELL, Context, final_shares, fit_flux, grains_text, regime
+from ._common import ONE_COMPARTMENT, PAPER_CELL, Context, final_shares, fit_flux, grains_text, pair_kind, regime
 from ._map_runs import MapRun, compute, load_record
 
 EPS_GRID = (0.8, 0.85, 0.9, 0.95)
@@ -148,16 +148,6 @@ SCORE = {"N_first": (808, 400, 1.0), "N_2": (3000, 800, 1.0), "N_4": (6000, 1000
          "N_m": (2849, 712, 0.5), "N_c1": (808, 100, 0.5)}
 #: Deviation (in tolerances) counted for an observable the map does not show.
 SCORE_CAP = 3.0
-
-
-def pair_kind(shares) -> str:
-    """Which two compartments of the 2 x 2 cell hold the two largest shares: ``diagonal``,
-    ``side-x`` (across the partition x = Lambda/2: compartments 0-1 or 2-3) or ``side-y``
-    (across y = Lambda/2: 0-2 or 1-3); index ix + 2 iy."""
-    a, b = sorted(np.argsort(np.asarray(shares))[-2:].tolist())
-    if (a, b) in DIAGONAL_PAIRS:
-        return "diagonal"
-    return "side-x" if b - a == 1 else "side-y"
 
 
 def score(values: dict) -> float:
@@ -267,7 +257,15 @@ def map_summary(ctx: Context, runs) -> list[dict]:
     for r in dict.fromkeys(runs):   # a run planned in two stages counts once
         key = tuple((k, v) for k, v in r.parameters if k in _GRAIN_KEYS)
         by_point.setdefault(key, {})[r] = load_record(folder, r)
-    return [summarise_point(p, recs, onset_from_records) for p, recs in by_point.items()]
+    # a point is summarised again only when its planned runs or its records changed
+    done = ctx.cache.setdefault("calibrate_summaries", {})
+    out = []
+    for p, recs in by_point.items():
+        key = (p, tuple((r, rec is not None) for r, rec in recs.items()))
+        if key not in done:
+            done[key] = summarise_point(p, recs, onset_from_records)
+        out.append(done[key])
+    return out
 
 
 _GRAIN_KEYS = ("restitution", "friction", "tangential_restitution", "wall_restitution", "tc")

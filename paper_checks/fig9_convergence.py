@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import DIAGONAL_PAIRS, Check, Context, regime, save_shares_figure, verdict
+from ._common import Check, Context, pair_kind, regime, save_shares_figure, verdict
 
 N_STEPS = 12000
 LANDED = 0.05   # of N: the noise spreads n_i by ~sqrt(F/|lambda|), tens of grains, < 1 % of N
@@ -57,8 +57,7 @@ def run(ctx: Context) -> list[Check]:
         final = res.fillings[:, -10:].mean(axis=1)
         for f in final:
             if regime(f / n) == "two traps":
-                pair = tuple(sorted(np.argsort(f)[-2:].tolist()))
-                pairs["diagonal" if pair in DIAGONAL_PAIRS else "side"] += 1
+                pairs["diagonal" if pair_kind(f) == "diagonal" else "side"] += 1
             dist = [np.max(np.abs(f - s)) for s in states]
             ok = bool(dist) and min(dist) < LANDED * n
             if ok and not map_stable[int(np.argmin(dist))]:

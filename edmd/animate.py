@@ -38,8 +38,8 @@ def _run_file(run_or_path):
     if isinstance(run_or_path, (str, Path)):
         return read_run_file(run_or_path)
     raise ParameterError(f"run_or_path={run_or_path!r} must be a run file path or an "
-                     "edmd.io.RunFile: snapshots are stored in run files (record with "
-                     "Simulation.run(..., out='run.h5', snapshot_every=k))")
+                         "edmd.io.RunFile: snapshots are stored in run files (record with "
+                         "Simulation.run(..., out='run.h5', snapshot_every=k))")
 
 
 def _frame_indices(frames, n_frames: int) -> list:
@@ -49,8 +49,8 @@ def _frame_indices(frames, n_frames: int) -> list:
     bad = [i for i in idx if not -n_frames <= i < n_frames]
     if bad or not idx:
         raise ParameterError(f"frames={list(frames)!r} must be a non-empty sequence of snapshot "
-                         f"indices in [{-n_frames}, {n_frames - 1}] (the file holds "
-                         f"{n_frames} snapshots)")
+                             f"indices in [{-n_frames}, {n_frames - 1}] (the file holds "
+                             f"{n_frames} snapshots)")
     return [i % n_frames for i in idx]
 
 
@@ -104,8 +104,8 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
     snaps = rf.snapshots
     if len(snaps) == 0:
         raise ParameterError(f"{run_or_path}: the run file holds no snapshots; record the run with "
-                         "snapshot_every (Simulation.run(..., out=path, snapshot_every=k) or "
-                         "granular-demon run --snapshot-every k) to animate it")
+                             "snapshot_every (Simulation.run(..., out=path, snapshot_every=k) or "
+                             "granular-demon run --snapshot-every k) to animate it")
     idx = _frame_indices(frames, len(snaps))
     out = Path(out)
     cell, run, radius = rf.container, rf.run, rf.grains.radius

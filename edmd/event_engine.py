@@ -71,7 +71,7 @@ class EventEngine(LazyEngine):
         n = grains.n_grains
         if n > np.iinfo(INDEX).max:
             raise ParameterError(f"n_grains={n} must be <= {np.iinfo(INDEX).max} for the event "
-                             "engine (grain numbers are 32-bit)")
+                                 "engine (grain numbers are 32-bit)")
         if not cell_factor >= 1.0:
             raise ParameterError(f"cell_factor={cell_factor!r} must be >= 1 (cells of one diameter)")
         self.cell_factor = float(cell_factor)

@@ -99,7 +99,7 @@ def random_positions(container, grains, rng, fillings=None) -> np.ndarray:
             if fillings.shape != (container.n_compartments,) or fillings.sum() != n or \
                     (fillings < 0).any():
                 raise ParameterError(f"fillings={fillings.tolist()} must be {container.n_compartments}"
-                                 f" non-negative integers summing to n_grains={n}")
+                                     f" non-negative integers summing to n_grains={n}")
             (kx, _), (sx, sy) = container.compartments, container.compartment_size
             regions = []
             for c, m in enumerate(fillings):

@@ -65,7 +65,7 @@ def frame(rf, index: int = -1):
     if len(s):
         if not -len(s) <= index < len(s):
             raise ParameterError(f"frame={index} is out of range: the file holds {len(s)} "
-                             f"snapshots (frame in [{-len(s)}, {len(s) - 1}])")
+                                 f"snapshots (frame in [{-len(s)}, {len(s) - 1}])")
         pos, t = s.position[index], float(s.time[index])
     else:
         pos, t = positions_at_checkpoint(rf), rf.checkpoint.time

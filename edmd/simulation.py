@@ -28,7 +28,7 @@ def _engine_class(engine):
         from .soft_engine import SoftEngine
         return SoftEngine
     raise ParameterError(f"engine={engine!r} is not known: engine must be 'event', 'soft' or "
-                     "'oracle' (or an engine class)")
+                         "'oracle' (or an engine class)")
 
 
 def split_parameters(parameters):
@@ -51,7 +51,7 @@ def split_parameters(parameters):
     unknown = sorted(set(params) - c_names - g_names)
     if unknown:
         raise ParameterError(f"unknown parameter(s) {unknown}: allowed are {sorted(c_names | g_names)}"
-                         " and container, engine, engine_options, fillings")
+                             " and container, engine, engine_options, fillings")
     if "n_grains" not in params:
         raise ParameterError("n_grains is missing: it must be given (an integer >= 1)")
     if "compartments" in params:
@@ -187,7 +187,7 @@ class Simulation:
         if n_periods is not None:
             if not (isinstance(n_periods, (int, np.integer)) and n_periods >= rf.periods_done):
                 raise ParameterError(f"n_periods={n_periods!r} must be an integer >= the "
-                                 f"{rf.periods_done} periods already recorded")
+                                     f"{rf.periods_done} periods already recorded")
             rf.n_periods = int(n_periods)
         remaining = rf.n_periods - rf.periods_done
         if remaining == 0 and rf.complete:

@@ -103,7 +103,7 @@ def tangential_stiffness_for(beta0, effective_mass, contact_duration, restitutio
     """
     if not -1.0 < beta0 < 0.0:
         raise ParameterError(f"beta0={beta0!r} is out of range: a soft contact without a tangential "
-                         "spring reaches only beta0 in (-1, 0)")
+                             "spring reaches only beta0 in (-1, 0)")
     q = INERTIA_FACTOR
     t_plus = repulsive_duration(contact_duration, restitution)
     return -math.log(-beta0) * effective_mass / ((1.0 + 1.0 / q) * t_plus)
@@ -182,7 +182,7 @@ class SoftEngine(Engine):
             dt = t_c / steps_per_contact
         if not (math.isfinite(dt) and 0 < dt <= t_c / 4):
             raise ParameterError(f"dt={dt!r} is out of range: dt must be in (0, t_contact/4] = "
-                             f"(0, {t_c / 4:g}] [s]")
+                                 f"(0, {t_c / 4:g}] [s]")
         self._dt = float(dt)
         if tangential_stiffness is None:
             q = INERTIA_FACTOR

@@ -345,9 +345,7 @@ def advance(S, C, E, Q, t_end, geom, params, periodic, counters, log, log_len):
             _move(S, g, t)
             e, elastic = ph.restitution_with_tc(eps_wall, t, S.t_last[g], S.t_last[g], tc)
             if kind == ph.EV_PISTON:
-                _zp, vp = ph.piston_state(t, code, geom)
-                nz = -1.0 if code == 0 else 1.0
-                hit = ph.collide_wall(S.vel, S.omega, g, 0.0, 0.0, nz, vp, e, mu, beta0, radius)
+                hit = ph.collide_piston(S.vel, S.omega, g, code, t, geom, e, mu, beta0, radius, tc)
                 counters[C_PISTON] += hit
             else:
                 nx, ny, nz = ph.wall_normal(S.pos[g, 0], S.pos[g, 1], S.pos[g, 2], kind, code,

@@ -77,7 +77,7 @@ class SpaceGrainsCell:
                  0 <= self.partition_height < 2 * reach,
                  f"in [0, piston_distance - 2 amplitude) = [0, {2 * reach:g}) [m] "
                  "(it must not touch a piston)")
-        c = tuple(self.compartments)
+        c = tuple(self.compartments) if isinstance(self.compartments, (tuple, list)) else ()
         _require("compartments", self.compartments,
                  len(c) == 2 and all(isinstance(k, (int, np.integer)) and k >= 1 for k in c),
                  "a pair (k, m) of integers >= 1")

@@ -144,10 +144,8 @@ class OracleEngine(LazyEngine):
             e, elastic = ph.restitution_with_tc(self.eps_wall, t, self.t_last[i], self.t_last[i],
                                                 self.tc)
             if kind == ph.EV_PISTON:
-                _, vp = ph.piston_state(t, j, self.geom)
-                n = (0.0, 0.0, -1.0 if j == 0 else 1.0)
-                hit = ph.collide_wall(self.vel, self.omega, i, *n, vp, e, self.mu, self.beta0,
-                                      self.radius)
+                hit = ph.collide_piston(self.vel, self.omega, i, j, t, self.geom, e, self.mu,
+                                        self.beta0, self.radius, self.tc)
                 self.counters[k.C_PISTON] += hit
             else:
                 n = ph.wall_normal(*self.pos[i], kind, j, self.geom)

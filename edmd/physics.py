@@ -9,6 +9,8 @@ these functions produce bit-identical event sequences.
 """
 import math
 
+import numpy as np
+
 from ._jit import jit, jit_inline
 from .params import INERTIA_FACTOR
 
@@ -224,6 +226,36 @@ def piston_state(t, side, geom):
     return half - s, -c
 
 
+@jit_inline
+def piston_acceleration_inward(t, geom):
+    """Acceleration [m/s^2] of either piston towards the cell's inside (both move in mirror)."""
+    if t >= geom[G_DRIVE_STOP]:
+        return 0.0
+    w = geom[G_OMEGA]
+    return -geom[G_AMP] * w * w * math.sin(w * (t % geom[G_PERIOD]))
+
+
+@jit_inline
+def collide_piston(vel, omega, i, side, t, geom, eps, mu, beta0, radius, tc):
+    """Collide grain i with the bottom (side 0) or top (side 1) piston at t [s].
+
+    :func:`collide_wall` in the piston's frame, then one rule for a grain the piston carries:
+    while the piston accelerates into the cell (at ``a`` [m/s^2]), the grain leaves at least
+    ``a tc`` faster than the piston, the speed a contact of duration ``tc`` [s] gives it. A grain
+    at rest on the piston then rides it in elastic micro-bounces (the TC rule), about one per
+    ``2 tc``, instead of bounces at a relative speed of round-off, which no clock resolves.
+    Returns whether the grain was approaching the piston (a collision happened).
+    """
+    _zp, vp = piston_state(t, side, geom)
+    sgn = 1.0 if side == 0 else -1.0
+    if not collide_wall(vel, omega, i, 0.0, 0.0, -sgn, vp, eps, mu, beta0, radius):
+        return False
+    v_min = piston_acceleration_inward(t, geom) * tc
+    if sgn * (vel[i, 2] - vp) < v_min:
+        vel[i, 2] = vp + sgn * v_min
+    return True
+
+
 @jit
 def _piston_gap(t, z0, vz, t0, side, geom, radius):
     """Gap f(t) [m] between grain surface and piston and its rate f'(t) [m/s]."""
@@ -277,6 +309,8 @@ def piston_contact_time(z0, vz, t0, side, t_from, horizon, geom, radius):
             return t - max(f, 0.0) / fp, t, True
         s = (fp + math.sqrt(fp * fp + 2.0 * a * max(f, 0.0))) / a
         tn = t + max(s, 1e-15 * geom[G_PERIOD])
+        if tn <= t:   # a step below the clock's resolution: the next float, so the search moves
+            tn = np.nextafter(t, INF)
         if tn >= geom[G_DRIVE_STOP] > t:
             tn = geom[G_DRIVE_STOP]
         t = tn

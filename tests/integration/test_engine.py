@@ -1,9 +1,12 @@
 """The driven cell and the periodic box: invariants, conservation, reproducibility, stalls."""
+import math
+
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
 import edmd
+from edmd import physics as ph
 
 
 def _min_distance(positions, box=None):
@@ -163,6 +166,24 @@ def test_tc_rule_prevents_the_collapse_and_is_counted():
     run = sim.run(duration=0.01)
     assert run.stats["tc_collisions"] > 0
     assert run.stats["collisions"] < 100
+
+
+def test_a_grain_resting_on_the_pushing_piston_rides_it():
+    """One grain at rest on the bottom piston just as it starts to accelerate upwards (phase
+    pi): carried in micro-bounces, about one per 2 tc, until the piston decelerates at its
+    mean position (phase 2 pi), then it leaves at the piston's top speed."""
+    cell = edmd.SpaceGrainsCell(compartments=(1, 1))
+    grains = edmd.Grains(n_grains=1, restitution=0.9, friction=0.3, tc=1e-5)
+    t0 = 0.5 / cell.frequency
+    zb, vb = ph.piston_state(t0, 0, cell.kernel_array())
+    sim = edmd.Simulation(cell, grains, positions=[[5e-3, 5e-3, zb + grains.radius]],
+                          velocities=[[0.0, 0.0, vb]], time=t0)
+    sim.run(duration=0.49 / cell.frequency, progress=False)
+    bounces = sim.engine.stats["piston_collisions"]
+    assert bounces == pytest.approx(0.49 / cell.frequency / (2 * grains.tc), rel=0.2)
+    sim.run(duration=0.02 / cell.frequency, progress=False)
+    vz = sim.velocities[0, 2]
+    assert vz == pytest.approx(cell.amplitude * 2 * math.pi * cell.frequency, rel=0.01)
 
 
 def test_more_grains_than_32_bit_numbers_is_refused_before_any_work():

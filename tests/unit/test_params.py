@@ -30,6 +30,7 @@ def test_grains_reject_bad_values(kwargs, name):
     ({"partition_height": 0.041}, "partition_height"),
     ({"compartments": (0, 2)}, "compartments"),
     ({"compartments": (2,)}, "compartments"),
+    ({"compartments": 4}, "compartments"),
     ({"drive_stop": 0.05}, "drive_stop"),
 ])
 def test_cell_rejects_bad_values(kwargs, name):

@@ -184,6 +184,43 @@ def test_piston_not_hit_again_right_after_leaving():
             assert t == pytest.approx(expected, abs=1e-9)
 
 
+def test_piston_carries_a_grain_at_rest_on_it():
+    """A grain at the piston's speed while the piston accelerates into the cell leaves
+    a tc faster than the piston (the carry rule); a real bounce is collide_wall's alone."""
+    t, tc = 0.075, 1e-5                  # phase 3 pi / 2: the bottom piston accelerates up most
+    a = ph.piston_acceleration_inward(t, GEOM)
+    assert a == pytest.approx(CELL.amplitude * (2 * math.pi * CELL.frequency) ** 2, rel=1e-12)
+    for side in (0, 1):
+        _, vp = ph.piston_state(t, side, GEOM)
+        sgn = 1.0 if side == 0 else -1.0
+        vel, omega = np.array([[0.1, 0.0, vp - sgn * 1e-15]]), np.zeros((1, 3))
+        assert ph.collide_piston(vel, omega, 0, side, t, GEOM, 0.9, 0.3, 0.35, R, tc)
+        assert sgn * (vel[0, 2] - vp) == pytest.approx(a * tc, rel=1e-12)
+        bounce = np.array([[0.3, 0.0, vp - sgn * 1.2]])
+        ref = bounce.copy()
+        assert ph.collide_piston(bounce, np.zeros((1, 3)), 0, side, t, GEOM, 0.8, 0.0, 0.35, R, tc)
+        assert ph.collide_wall(ref, np.zeros((1, 3)), 0, 0, 0, -sgn, vp, 0.8, 0.0, 0.35, R)
+        np.testing.assert_array_equal(bounce, ref)
+    # piston decelerating (phase ~ pi / 2): no carry, the grain keeps its round-off speed
+    _, vp = ph.piston_state(0.027, 0, GEOM)
+    vel = np.array([[0.0, 0.0, vp - 1e-15]])
+    assert ph.collide_piston(vel, np.zeros((1, 3)), 0, 0, 0.027, GEOM, 0.9, 0.0, 0.35, R, tc)
+    assert abs(vel[0, 2] - vp) < 1e-14
+
+
+def test_piston_search_moves_on_at_the_clock_resolution():
+    """A grain touching the piston and leaving it at a round-off speed while the piston
+    accelerates into it: each step of the search is below the clock's resolution, yet it
+    finds the contact instead of returning the same instant (the run used to stall here)."""
+    t = 1.2912898324572928               # the stalled run: ulp(t) = 2.2e-16 s > 1e-15 T
+    zb, vb = ph.piston_state(t, 0, GEOM)
+    assert ph.piston_acceleration_inward(t, GEOM) > 0
+    vz = vb + 1e-15
+    z0 = zb + R - 3.8e-12 - vz * t
+    t_ev, progress, found = ph.piston_contact_time(z0, vz, 0.0, 0, t, t + 1e-3, GEOM, R)
+    assert found and t < t_ev < t + 1e-12
+
+
 def test_tc_rule():
     assert ph.restitution_with_tc(0.8, 1.0, 0.99999, -math.inf, 1e-4) == (1.0, True)
     assert ph.restitution_with_tc(0.8, 1.0, 0.5, 0.9, 1e-4) == (0.8, False)

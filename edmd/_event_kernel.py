@@ -22,6 +22,7 @@ from numba.extending import intrinsic
 
 from . import _event_queue as q
 from . import physics as ph
+from . import surfaces as sf
 from ._jit import jit, jit_inline
 from ._linked_lists import INDEX, link, unlink
 
@@ -209,12 +210,12 @@ def _scan_pairs(S, C, E, g, t_now, geom, sigma, periodic, x0, x1, y0, y1, z0, z1
 def _predict_walls(S, E, g, geom, radius):
     """Offer grain g the side walls, partitions, edges and pistons (a cell, not a box)."""
     t0 = S.t_upd[g]
-    t, wk, wc = ph.wall_contact_time(S.pos[g, 0], S.pos[g, 1], S.pos[g, 2], S.vel[g, 0],
+    t, wk, wc = sf.wall_contact_time(S.pos[g, 0], S.pos[g, 1], S.pos[g, 2], S.vel[g, 0],
                                      S.vel[g, 1], S.vel[g, 2], t0, geom, radius)
     if t < E.t[g]:
         E.t[g], E.kind[g], E.code[g] = t, wk, wc
     for side in range(2):
-        t, progress, found = ph.piston_contact_time(S.pos[g, 2], S.vel[g, 2], t0, side,
+        t, progress, found = sf.piston_contact_time(S.pos[g, 2], S.vel[g, 2], t0, side,
                                                      S.pfrom[g, side], E.t[g], geom, radius)
         S.pfrom[g, side] = progress
         if t < E.t[g]:
@@ -345,10 +346,11 @@ def advance(S, C, E, Q, t_end, geom, params, periodic, counters, log, log_len):
             _move(S, g, t)
             e, elastic = ph.restitution_with_tc(eps_wall, t, S.t_last[g], S.t_last[g], tc)
             if kind == ph.EV_PISTON:
-                hit = ph.collide_piston(S.vel, S.omega, g, code, t, geom, e, mu, beta0, radius, tc)
+                vp, v_min = sf.piston_contact_speeds(t, code, geom, tc)
+                hit = ph.collide_piston(S.vel, S.omega, g, code, vp, v_min, e, mu, beta0, radius)
                 counters[C_PISTON] += hit
             else:
-                nx, ny, nz = ph.wall_normal(S.pos[g, 0], S.pos[g, 1], S.pos[g, 2], kind, code,
+                nx, ny, nz = sf.wall_normal(S.pos[g, 0], S.pos[g, 1], S.pos[g, 2], kind, code,
                                             geom)
                 hit = ph.collide_wall(S.vel, S.omega, g, nx, ny, nz, 0.0, e, mu, beta0, radius)
                 counters[C_WALL if kind == ph.EV_WALL else C_EDGE] += hit

@@ -16,7 +16,7 @@ from numba.core import caching
 PACKAGE = Path(__file__).resolve().parent
 #: The modules whose numba functions call one another (inlined): one cache key for all.
 #: (and the modules whose constants they read: params.py gives INERTIA_FACTOR).
-KERNEL_MODULES = ("_jit.py", "physics.py", "params.py", "_linked_lists.py", "_event_queue.py",
+KERNEL_MODULES = ("_jit.py", "physics.py", "surfaces.py", "params.py", "_linked_lists.py", "_event_queue.py",
                   "_event_kernel.py", "_soft_kernel.py", "initial.py")
 
 

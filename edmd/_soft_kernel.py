@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from . import physics as ph
+from . import surfaces as sf
 from ._jit import jit
 
 # indices of the float parameter array
@@ -175,24 +176,12 @@ def _wall_force(nx, ny, nz, overlap, ux, uy, uz, wx, wy, wz, kn, gam, kt, mu, ra
 
 
 @jit
-def _partition_distance(u, z, j, spacing, half_h):
-    """Signed offsets (du, dz) from the nearest point of partition j (a face |z| <= half_h)."""
-    du = u - j * spacing
-    if z > half_h:
-        dz = z - half_h
-    elif z < -half_h:
-        dz = z + half_h
-    else:
-        dz = 0.0
-    return du, dz
-
-
-@jit
 def wall_forces(pistons, pos, pos_old, vel, omega, acc, alpha, geom, params, counters, count):
     """Add the forces of the side walls, the partitions (faces and end edges) and the pistons.
 
     ``pistons`` holds (z, v_z) of the bottom and top pistons at the force time and their
-    positions at the previous step's time: (z0, v0, z1, v1, z0_old, z1_old).
+    positions at the previous step's time: (z0, v0, z1, v1, z0_old, z1_old). Overlaps and
+    normals are those of :func:`edmd.surfaces.surface_distance`.
     """
     n = pos.shape[0]
     radius = params[S_RADIUS]
@@ -203,87 +192,46 @@ def wall_forces(pistons, pos, pos_old, vel, omega, acc, alpha, geom, params, cou
     lx, ly = geom[ph.G_LX], geom[ph.G_LY]
     half_h = geom[ph.G_HALF_H]
     kx, ky = int(geom[ph.G_KX]), int(geom[ph.G_KY])
-    r2 = radius * radius
+    nxp, nyp = sf.plane_counts(geom)
     sx, sy = lx / kx, ly / ky
     parts = half_h >= 0.0
+    zb, zt, zb_old, zt_old = pistons[0], pistons[2], pistons[4], pistons[5]
     for i in range(n):
         x, y, z = pos[i, 0], pos[i, 1], pos[i, 2]
         # fast exit: most grains touch nothing
         jx = int(math.floor(x / sx + 0.5))
         jy = int(math.floor(y / sy + 0.5))
-        near_part = parts and ((0 < jx < kx and abs(x - jx * sx) < radius)
-                               or (0 < jy < ky and abs(y - jy * sy) < radius))
-        if not (near_part or x < radius or lx - x < radius or y < radius or ly - y < radius
-                or z - pistons[0] < radius or pistons[2] - z < radius):
+        near_x = parts and 0 < jx < kx and abs(x - jx * sx) < radius
+        near_y = parts and 0 < jy < ky and abs(y - jy * sy) < radius
+        if not (near_x or near_y or x < radius or lx - x < radius or y < radius
+                or ly - y < radius or z - zb < radius or zt - z < radius):
             continue
         vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
         wx, wy, wz = omega[i, 0], omega[i, 1], omega[i, 2]
         fx = fy = fz = qx = qy = qz = 0.0
-        # up to 8 features: 4 side walls, 2 partitions, 2 pistons
+        # up to 8 surfaces: 4 side walls, the nearest partition along x and y, 2 pistons
         for f in range(8):
-            nx = ny = nz = 0.0
-            overlap = -1.0
-            wall_vz = 0.0
-            started = False
-            kind = SC_WALL
-            if f == 0:
-                overlap = radius - x
-                nx = -1.0
-                started = pos_old[i, 0] >= radius
-            elif f == 1:
-                overlap = radius - (lx - x)
-                nx = 1.0
-                started = lx - pos_old[i, 0] >= radius
-            elif f == 2:
-                overlap = radius - y
-                ny = -1.0
-                started = pos_old[i, 1] >= radius
-            elif f == 3:
-                overlap = radius - (ly - y)
-                ny = 1.0
-                started = ly - pos_old[i, 1] >= radius
-            elif f <= 5:
-                # partitions: the closed face segments |z| <= h/2 of x = j sx and y = j sy
-                if not near_part:
+            kind, code, counter, wall_vz = ph.EV_WALL, -1, SC_WALL, 0.0
+            if f < 4:
+                code = (0, nxp, kx + 1, kx + 1 + nyp)[f]
+            elif f == 4:
+                if not near_x:
                     continue
-                axis = f - 4
-                kk = kx if axis == 0 else ky
-                spacing = sx if axis == 0 else sy
-                u = x if axis == 0 else y
-                j = jx if axis == 0 else jy
-                if j <= 0 or j >= kk:
+                code = jx
+            elif f == 5:
+                if not near_y:
                     continue
-                du, dz = _partition_distance(u, z, j, spacing, half_h)
-                d2 = du * du + dz * dz
-                if d2 >= r2 or d2 == 0.0:
-                    continue
-                d = math.sqrt(d2)
-                overlap = radius - d
-                if axis == 0:
-                    nx = -du / d
-                else:
-                    ny = -du / d
-                nz = -dz / d
-                if dz != 0.0:
-                    kind = SC_EDGE
-                if count:
-                    du0, dz0 = _partition_distance(pos_old[i, axis], pos_old[i, 2], j, spacing,
-                                                   half_h)
-                    started = du0 * du0 + dz0 * dz0 >= r2
-            elif f == 6:
-                overlap = radius - (z - pistons[0])
-                nz = -1.0
-                wall_vz = pistons[1]
-                kind = SC_PISTON
-                started = pos_old[i, 2] - pistons[4] >= radius
+                code = kx + 1 + jy
             else:
-                overlap = radius - (pistons[2] - z)
-                nz = 1.0
-                wall_vz = pistons[3]
-                kind = SC_PISTON
-                started = pistons[5] - pos_old[i, 2] >= radius
-            if overlap <= 0.0:
-                continue
+                kind, code, counter = ph.EV_PISTON, f - 6, SC_PISTON
+                wall_vz = pistons[1] if code == 0 else pistons[3]
+            d, nx, ny, nz = sf.surface_distance(kind, code, x, y, z, geom, zb, zt)
+            overlap = radius - d
+            if overlap <= 0.0 or (nx == 0.0 and ny == 0.0 and nz == 0.0):
+                continue                     # apart, or the centre on a partition: no normal
+            if f == 4 or f == 5:
+                if nz != 0.0:
+                    counter = SC_EDGE
             ax, ay, az, bx, by, bz = _wall_force(nx, ny, nz, overlap, vx, vy, vz - wall_vz,
                                                  wx, wy, wz, kn, gam, kt, mu, radius, rot)
             fx += ax
@@ -292,8 +240,11 @@ def wall_forces(pistons, pos, pos_old, vel, omega, acc, alpha, geom, params, cou
             qx += bx
             qy += by
             qz += bz
-            if count and started:
-                counters[kind] += 1
+            if count:   # a contact that started this step
+                d_old = sf.surface_distance(kind, code, pos_old[i, 0], pos_old[i, 1],
+                                            pos_old[i, 2], geom, zb_old, zt_old)[0]
+                if d_old >= radius:
+                    counters[counter] += 1
         acc[i, 0] += fx / m
         acc[i, 1] += fy / m
         acc[i, 2] += fz / m
@@ -374,10 +325,10 @@ def forces(t, t_old, pos, pos_old, vel, omega, acc, alpha, geom, params, periodi
                 counters[SC_PAIR] += 1
     if geom[ph.G_KIND] == ph.KIND_CELL:
         pistons = np.empty(6)
-        pistons[0], pistons[1] = ph.piston_state(t, 0, geom)
-        pistons[2], pistons[3] = ph.piston_state(t, 1, geom)
-        pistons[4] = ph.piston_state(t_old, 0, geom)[0]
-        pistons[5] = ph.piston_state(t_old, 1, geom)[0]
+        pistons[0], pistons[1] = sf.piston_state(t, 0, geom)
+        pistons[2], pistons[3] = sf.piston_state(t, 1, geom)
+        pistons[4] = sf.piston_state(t_old, 0, geom)[0]
+        pistons[5] = sf.piston_state(t_old, 1, geom)[0]
         wall_forces(pistons, pos, pos_old, vel, omega, acc, alpha, geom, params, counters,
                     count)
 

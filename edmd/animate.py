@@ -27,6 +27,7 @@ from .geometry import PeriodicBox
 __all__ = ["animate"]
 
 from .params import ParameterError
+from .surfaces import outline
 from .units import MM
 
 
@@ -113,12 +114,7 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
     colours = np.array(compartment_colours(K))
     period = getattr(cell, "period", None)
     box = isinstance(cell, PeriodicBox)
-    if box:
-        lx = ly = cell.length
-        z_lo, z_hi = 0.0, cell.length
-    else:
-        lx, ly = cell.extent
-        z_lo, z_hi = cell.z_range
+    (lx, ly), (z_lo, z_hi) = cell.extent, cell.z_range
 
     with matplotlib.rc_context({"font.size": 9}):
         fig = plt.figure(figsize=(10, 4.2))
@@ -137,17 +133,12 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
                 ylabel="y [mm]", title="top")
         pistons = []
         if not box:
-            (k, m), (cx, cy) = cell.compartments, cell.compartment_size
-            if cell.has_partitions:
-                for j in range(1, k):
-                    top.axvline(j * cx / MM, color="k", lw=1)
-                for j in range(1, m):
-                    top.axhline(j * cy / MM, color="k", lw=1)
-                h = cell.partition_height / 2 / MM
-                for j in range(1, k):  # walls x = const, seen edge-on from the side
-                    side.plot([j * cx / MM] * 2, [-h, h], color="k", lw=1.2)
-                if m > 1:              # walls y = const, seen face-on: a shaded band
-                    side.axhspan(-h, h, color="0.85", zorder=0, lw=0)
+            for wall in outline(cell.kernel_array()):
+                if wall.partition:     # edge-on: a line; face-on (side view): a shaded band
+                    c = wall.corners / MM
+                    top.plot(c[:, 0], c[:, 1], color="k", lw=1)
+                    side.fill(c[:, 0], c[:, 2], color="0.85", zorder=0, lw=0)
+                    side.plot(c[:, 0], c[:, 2], color="k", lw=1.2 if np.ptp(c[:, 0]) == 0 else 0)
             pistons = [side.axhline(0.0, color="0.3", lw=3), side.axhline(0.0, color="0.3", lw=3)]
         side.set(xlim=(0, lx / MM), ylim=(z_lo / MM, z_hi / MM), aspect="equal",
                  xlabel="x [mm]", ylabel="z [mm]", title="side (along y)")

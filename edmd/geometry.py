@@ -239,6 +239,18 @@ class PeriodicBox:
 
     max_volume = min_volume = volume
 
+    @property
+    def extent(self) -> tuple[float, float]:
+        """Cross-section (x, y) extents [m]."""
+        return (self.length, self.length)
+
+    compartment_size = extent
+
+    @property
+    def z_range(self) -> tuple[float, float]:
+        """Extent along z [m]."""
+        return (0.0, self.length)
+
     def compartment_of(self, positions: np.ndarray) -> np.ndarray:
         """All grains are in compartment 0."""
         return np.zeros(len(positions), dtype=np.int64)

@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from . import physics as ph
+from . import surfaces as sf
 from ._jit import jit
 from .params import ParameterError
 
@@ -57,22 +58,15 @@ def _accept_non_overlapping(cand, n_wanted, sigma, lo, cell, ncell, periodic, bo
 
 
 def _free_points(container, radius, rng, n, region):
-    """n uniform points of ``region`` ((lo, hi) boxes) at least a radius from walls and edges."""
+    """n uniform points of ``region`` ((lo, hi) boxes) at least a radius from every surface
+    (pistons at their mean positions: a start is at a period boundary)."""
     lo, hi = region
     pts = np.empty((0, 3))
     g = container.kernel_array()
+    half = g[ph.G_LZ] / 2
     while len(pts) < n:
         p = lo + (hi - lo) * rng.random((2 * n + 16, 3))
-        if g[ph.G_KIND] == ph.KIND_CELL and g[ph.G_HALF_H] >= 0:
-            keep = np.ones(len(p), bool)
-            (kx, ky), (sx, sy) = container.compartments, container.compartment_size
-            h2 = g[ph.G_HALF_H]
-            for axis, k, s in ((0, kx, sx), (1, ky, sy)):
-                for j in range(1, k):
-                    d = p[:, axis] - j * s
-                    dz = np.maximum(np.abs(p[:, 2]) - h2, 0.0)
-                    keep &= d * d + dz * dz >= (radius * (1 + 1e-9)) ** 2
-            p = p[keep]
+        p = p[sf.clearances(p, g, -half, half) >= radius * (1 + 1e-9)]
         pts = np.concatenate([pts, p])
     return pts[:n]
 

@@ -15,6 +15,7 @@ from sortedcontainers import SortedList
 
 from . import _event_kernel as k
 from . import physics as ph
+from . import surfaces as sf
 from .engine import LazyEngine
 from .event_engine import StalledRunError, _counter_dict, kernel_params
 
@@ -76,7 +77,7 @@ class OracleEngine(LazyEngine):
             self._schedule(t_now + dt, ph.EV_HORIZON, g, -1, t_now)
             return
         x, v, t0 = self.pos[g], self.vel[g], self.t_upd[g]
-        t, kind, code = ph.wall_contact_time(x[0], x[1], x[2], v[0], v[1], v[2], t0, self.geom,
+        t, kind, code = sf.wall_contact_time(x[0], x[1], x[2], v[0], v[1], v[2], t0, self.geom,
                                              self.radius)
         if t < math.inf:
             self._schedule(t, kind, g, code, t_now)
@@ -84,7 +85,7 @@ class OracleEngine(LazyEngine):
             self._predict_piston(g, side, t_now)
 
     def _predict_piston(self, g, side, t_now):
-        t, progress, found = ph.piston_contact_time(self.pos[g, 2], self.vel[g, 2], self.t_upd[g],
+        t, progress, found = sf.piston_contact_time(self.pos[g, 2], self.vel[g, 2], self.t_upd[g],
                                                     side, self.pfrom[g, side], math.inf,
                                                     self.geom, self.radius)
         self.pfrom[g, side] = progress
@@ -144,11 +145,12 @@ class OracleEngine(LazyEngine):
             e, elastic = ph.restitution_with_tc(self.eps_wall, t, self.t_last[i], self.t_last[i],
                                                 self.tc)
             if kind == ph.EV_PISTON:
-                hit = ph.collide_piston(self.vel, self.omega, i, j, t, self.geom, e, self.mu,
-                                        self.beta0, self.radius, self.tc)
+                vp, v_min = sf.piston_contact_speeds(t, j, self.geom, self.tc)
+                hit = ph.collide_piston(self.vel, self.omega, i, j, vp, v_min, e, self.mu,
+                                        self.beta0, self.radius)
                 self.counters[k.C_PISTON] += hit
             else:
-                n = ph.wall_normal(*self.pos[i], kind, j, self.geom)
+                n = sf.wall_normal(*self.pos[i], kind, j, self.geom)
                 hit = ph.collide_wall(self.vel, self.omega, i, *n, 0.0, e, self.mu, self.beta0,
                                       self.radius)
                 self.counters[k.C_WALL if kind == ph.EV_WALL else k.C_EDGE] += hit

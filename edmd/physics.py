@@ -9,8 +9,6 @@ these functions produce bit-identical event sequences.
 """
 import math
 
-import numpy as np
-
 from ._jit import jit, jit_inline
 from .params import INERTIA_FACTOR
 
@@ -22,13 +20,6 @@ KIND_CELL, KIND_BOX = 0, 1
 # -- event types -----------------------------------------------------------------------------
 EV_NONE, EV_PAIR, EV_WALL, EV_EDGE, EV_PISTON, EV_CELL, EV_HORIZON = range(7)
 EVENT_NAMES = ("none", "pair", "wall", "edge", "piston", "cell", "horizon")
-
-#: A grain closer than this to a piston counts as touching it [m].
-PISTON_TOLERANCE = 1e-12
-#: Iterations of the piston root search before it yields a re-prediction ("horizon") event.
-PISTON_MAX_ITERATIONS = 64
-#: Overlap accepted when looking for the next wall ahead of a grain [m].
-WALL_SLACK = 1e-12
 
 INF = math.inf
 
@@ -212,212 +203,22 @@ def collide_wall(vel, omega, i, nx, ny, nz, wall_vz, eps, mu, beta0, radius):
 
 # -- pistons -----------------------------------------------------------------------------------
 @jit_inline
-def piston_state(t, side, geom):
-    """Position [m] and velocity [m/s] of the bottom (side 0) or top (side 1) piston at t [s]."""
-    half = 0.5 * geom[G_LZ]
-    if t >= geom[G_DRIVE_STOP]:
-        return (-half, 0.0) if side == 0 else (half, 0.0)
-    amp, w = geom[G_AMP], geom[G_OMEGA]
-    phase = w * (t % geom[G_PERIOD])
-    s = amp * math.sin(phase)
-    c = amp * w * math.cos(phase)
-    if side == 0:
-        return -half + s, c
-    return half - s, -c
-
-
-@jit_inline
-def piston_acceleration_inward(t, geom):
-    """Acceleration [m/s^2] of either piston towards the cell's inside (both move in mirror)."""
-    if t >= geom[G_DRIVE_STOP]:
-        return 0.0
-    w = geom[G_OMEGA]
-    return -geom[G_AMP] * w * w * math.sin(w * (t % geom[G_PERIOD]))
-
-
-@jit_inline
-def collide_piston(vel, omega, i, side, t, geom, eps, mu, beta0, radius, tc):
-    """Collide grain i with the bottom (side 0) or top (side 1) piston at t [s].
+def collide_piston(vel, omega, i, side, piston_vz, v_min, eps, mu, beta0, radius):
+    """Collide grain i with the bottom (side 0) or top (side 1) piston moving at ``piston_vz``.
 
     :func:`collide_wall` in the piston's frame, then one rule for a grain the piston carries:
-    while the piston accelerates into the cell (at ``a`` [m/s^2]), the grain leaves at least
-    ``a tc`` faster than the piston, the speed a contact of duration ``tc`` [s] gives it. A grain
-    at rest on the piston then rides it in elastic micro-bounces (the TC rule), about one per
-    ``2 tc``, instead of bounces at a relative speed of round-off, which no clock resolves.
-    Returns whether the grain was approaching the piston (a collision happened).
+    the grain leaves at least ``v_min`` [m/s] faster than the piston. The engines pass
+    ``v_min = a tc`` while the piston accelerates into the cell at ``a`` [m/s^2] (else 0), the
+    speed a contact of duration tc [s] gives: a grain at rest on the piston then rides it in
+    elastic micro-bounces (the TC rule) about ``2 tc`` apart, instead of bounces at a relative
+    speed of round-off, which no clock resolves. Returns whether a collision happened.
     """
-    _zp, vp = piston_state(t, side, geom)
     sgn = 1.0 if side == 0 else -1.0
-    if not collide_wall(vel, omega, i, 0.0, 0.0, -sgn, vp, eps, mu, beta0, radius):
+    if not collide_wall(vel, omega, i, 0.0, 0.0, -sgn, piston_vz, eps, mu, beta0, radius):
         return False
-    v_min = piston_acceleration_inward(t, geom) * tc
-    if sgn * (vel[i, 2] - vp) < v_min:
-        vel[i, 2] = vp + sgn * v_min
+    if sgn * (vel[i, 2] - piston_vz) < v_min:
+        vel[i, 2] = piston_vz + sgn * v_min
     return True
-
-
-@jit
-def _piston_gap(t, z0, vz, t0, side, geom, radius):
-    """Gap f(t) [m] between grain surface and piston and its rate f'(t) [m/s]."""
-    zp, vp = piston_state(t, side, geom)
-    z = z0 + vz * (t - t0)
-    if side == 0:
-        return z - radius - zp, vz - vp
-    return zp - z - radius, vp - vz
-
-
-@jit
-def piston_contact_time(z0, vz, t0, side, t_from, horizon, geom, radius):
-    """Next contact of a grain (lazy state z0, vz at t0) with a piston, not before ``t_from``.
-
-    Conservative advancement on the gap f(t): since |f''| <= A omega^2, the parabola
-    ``f + f' s - A omega^2 s^2 / 2`` bounds f from below, and its first positive root is a step
-    that can never skip a root. At a contact f'(t) < 0 is required (approaching), so a grain
-    that just left is never predicted to hit again "now". Once the drive has stopped the
-    contact time is linear.
-
-    Returns ``(t_event, t_progress, found)``: when found, ``t_event`` is the contact time;
-    otherwise no contact exists before ``t_event`` (``inf`` if none ever), which lies beyond
-    ``horizon`` or was reached after the iteration budget. ``t_progress`` is the last safe
-    iterate, from which a later search may resume and follow exactly the same iterates.
-    """
-    half = 0.5 * geom[G_LZ]
-    amp = geom[G_AMP]
-    sgn = 1.0 if side == 0 else -1.0         # direction from the piston into the cell
-    toward = -sgn * vz                       # speed of the grain towards this piston
-    reach = half - amp                       # the piston never comes closer to 0 than this
-    t = t_from
-    # outside the piston's reach: the first possible contact is a linear crossing
-    dist = sgn * (z0 + vz * (t - t0)) + reach - radius     # > 0: out of reach
-    if dist > PISTON_TOLERANCE:
-        if toward <= 0.0:
-            return INF, t_from, False
-        t = t + dist / toward
-    a = amp * geom[G_OMEGA] ** 2
-    for _ in range(PISTON_MAX_ITERATIONS):
-        if t > horizon:
-            return t, t, False
-        if t >= geom[G_DRIVE_STOP] or a == 0.0:
-            # pistons at rest at +-L/2 (or +-L/2 -+ 0): linear contact
-            zp, _vp = piston_state(t, side, geom)
-            if toward <= 0.0:
-                return INF, t, False
-            gap = sgn * (z0 + vz * (t - t0) - zp) - radius
-            return t + max(gap, 0.0) / toward, t, True
-        f, fp = _piston_gap(t, z0, vz, t0, side, geom, radius)
-        if f <= PISTON_TOLERANCE and fp < 0.0:
-            return t - max(f, 0.0) / fp, t, True
-        s = (fp + math.sqrt(fp * fp + 2.0 * a * max(f, 0.0))) / a
-        tn = t + max(s, 1e-15 * geom[G_PERIOD])
-        if tn <= t:   # a step below the clock's resolution: the next float, so the search moves
-            tn = np.nextafter(t, INF)
-        if tn >= geom[G_DRIVE_STOP] > t:
-            tn = geom[G_DRIVE_STOP]
-        t = tn
-    return t, t, False
-
-
-# -- side walls, partition faces and partition end edges -------------------------------------
-@jit
-def _plane_hit(x0, vx, z0, vz, t0, n_planes, spacing, half_h, radius):
-    """Next face hit along one axis: planes at j * spacing, j = 0..n_planes (outer ones full).
-
-    Inner planes are partition faces that exist only for |z| <= half_h (none if half_h < 0).
-    Returns (absolute time, plane index j) or (inf, -1).
-    """
-    if vx == 0.0:
-        return INF, -1
-    if vx > 0.0:
-        j = int(math.ceil((x0 + radius - WALL_SLACK) / spacing))
-        step = 1
-    else:
-        j = int(math.floor((x0 - radius + WALL_SLACK) / spacing))
-        step = -1
-    j = min(max(j, 0), n_planes)
-    while True:
-        xw = j * spacing
-        dt = max((xw - step * radius - x0) / vx, 0.0)
-        outer = j == 0 or j == n_planes
-        if outer or (half_h >= 0.0 and abs(z0 + vz * dt) <= half_h):
-            return t0 + dt, j
-        j += step
-
-
-@jit
-def _edge_hit(x0, vx, z0, vz, t0, n_planes, spacing, half_h, radius):
-    """Next hit of an end edge (lines x = j spacing, z = +-half_h, 0 < j < n_planes).
-
-    Returns (absolute time, code) with code = 2 j + (1 if top edge) or (inf, -1).
-    """
-    best, code = INF, -1
-    for j in range(1, n_planes):
-        dx = x0 - j * spacing
-        for top in range(2):
-            dz = z0 - (half_h if top == 1 else -half_h)
-            dt = sphere_contact_time(dx * dx + dz * dz - radius * radius,
-                                     dx * vx + dz * vz, vx * vx + vz * vz)
-            if dt < best:
-                best, code = dt, 2 * j + top
-    return t0 + best, code
-
-
-@jit
-def wall_contact_time(x, y, z, vx, vy, vz, t0, geom, radius):
-    """Next contact with a side wall, partition face or partition edge (not the pistons).
-
-    Returns (absolute time, event type, code). Wall codes: x-planes j = 0..kx, y-planes
-    kx + 1 + j; edge codes: 2 j + top for x-partitions, 2 (kx + 1) + 2 j + top for y-ones.
-    """
-    if geom[G_KIND] == KIND_BOX:
-        return INF, EV_NONE, -1
-    kx, ky = int(geom[G_KX]), int(geom[G_KY])
-    sx, sy = geom[G_LX] / kx, geom[G_LY] / ky
-    half_h = geom[G_HALF_H]
-    nx_planes = kx if half_h >= 0.0 else 1
-    ny_planes = ky if half_h >= 0.0 else 1
-    spx = sx if half_h >= 0.0 else geom[G_LX]
-    spy = sy if half_h >= 0.0 else geom[G_LY]
-    t, j = _plane_hit(x, vx, z, vz, t0, nx_planes, spx, half_h, radius)
-    best, kind, code = t, EV_WALL, j
-    t, j = _plane_hit(y, vy, z, vz, t0, ny_planes, spy, half_h, radius)
-    if t < best:
-        best, kind, code = t, EV_WALL, kx + 1 + j
-    if half_h >= 0.0:
-        t, c = _edge_hit(x, vx, z, vz, t0, kx, sx, half_h, radius)
-        if t < best:
-            best, kind, code = t, EV_EDGE, c
-        t, c = _edge_hit(y, vy, z, vz, t0, ky, sy, half_h, radius)
-        if t < best:
-            best, kind, code = t, EV_EDGE, 2 * (kx + 1) + c
-    return best, kind, code
-
-
-@jit
-def wall_normal(x, y, z, kind, code, geom):
-    """Unit normal from a grain at (x, y, z) towards the wall or edge ``code`` it touches."""
-    kx, ky = int(geom[G_KX]), int(geom[G_KY])
-    half_h = geom[G_HALF_H]
-    if kind == EV_WALL:
-        if code <= kx:
-            n_planes = kx if half_h >= 0.0 else 1
-            xw = code * geom[G_LX] / n_planes
-            return (1.0 if xw > x else -1.0), 0.0, 0.0
-        n_planes = ky if half_h >= 0.0 else 1
-        yw = (code - kx - 1) * geom[G_LY] / n_planes
-        return 0.0, (1.0 if yw > y else -1.0), 0.0
-    # edge: a line along y (x-partition) or along x (y-partition)
-    if code < 2 * (kx + 1):
-        j, top = code // 2, code % 2
-        dx = j * geom[G_LX] / kx - x
-        dz = (half_h if top == 1 else -half_h) - z
-        r = math.sqrt(dx * dx + dz * dz)
-        return dx / r, 0.0, dz / r
-    c = code - 2 * (kx + 1)
-    j, top = c // 2, c % 2
-    dy = j * geom[G_LY] / ky - y
-    dz = (half_h if top == 1 else -half_h) - z
-    r = math.sqrt(dy * dy + dz * dz)
-    return 0.0, dy / r, dz / r
 
 
 @jit_inline

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import PeriodicBox
 from .params import ParameterError
+from .surfaces import outline
 from .units import MM
 
 
@@ -96,8 +96,7 @@ def topview(positions, container, radius, fig=None, title=None):
     axes = np.array(fig.subplots(m, k, squeeze=False))
     comp = container.compartment_of(positions)
     colours = compartment_colours(K)
-    cx, cy = container.compartment_size if not isinstance(container, PeriodicBox) else \
-        (container.length, container.length)
+    cx, cy = container.compartment_size
     for c in range(K):
         ix, iy = c % k, c // k
         ax = axes[m - 1 - iy, ix]
@@ -117,30 +116,11 @@ def topview(positions, container, radius, fig=None, title=None):
 
 
 def _cell_edges(container):
-    """Line segments (start, end) [mm] of the cell's outline and partition walls."""
-    if isinstance(container, PeriodicBox):
-        lx = ly = container.length
-        z0, z1 = 0.0, container.length
-        partitions = []
-    else:
-        lx, ly = container.extent
-        z0, z1 = -container.piston_distance / 2, container.piston_distance / 2
-        h = container.partition_height / 2 if container.has_partitions else None
-        (k, m), (cx, cy) = container.compartments, container.compartment_size
-        partitions = []
-        if h is not None:
-            for j in range(1, k):
-                partitions.append(np.array([[j * cx, 0, -h], [j * cx, ly, -h], [j * cx, ly, h],
-                                            [j * cx, 0, h], [j * cx, 0, -h]]))
-            for j in range(1, m):
-                partitions.append(np.array([[0, j * cy, -h], [lx, j * cy, -h], [lx, j * cy, h],
-                                            [0, j * cy, h], [0, j * cy, -h]]))
-    box = []
-    for z in (z0, z1):
-        box.append(np.array([[0, 0, z], [lx, 0, z], [lx, ly, z], [0, ly, z], [0, 0, z]]))
-    for x, y in ((0, 0), (lx, 0), (lx, ly), (0, ly)):
-        box.append(np.array([[x, y, z0], [x, y, z1]]))
-    return [b / MM for b in box], [p / MM for p in partitions]
+    """Closed outlines [mm] of the container's surfaces (:func:`edmd.surfaces.outline`): the
+    walls and pistons, then the partitions."""
+    surfaces = outline(container.kernel_array())
+    return ([s.corners / MM for s in surfaces if not s.partition],
+            [s.corners / MM for s in surfaces if s.partition])
 
 
 def snapshot3d(positions, container, ax=None, title=None):

@@ -6,7 +6,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 import edmd
-from edmd import physics as ph
+from edmd import surfaces as sf
 
 
 def _min_distance(positions, box=None):
@@ -175,7 +175,7 @@ def test_a_grain_resting_on_the_pushing_piston_rides_it():
     cell = edmd.SpaceGrainsCell(compartments=(1, 1))
     grains = edmd.Grains(n_grains=1, restitution=0.9, friction=0.3, tc=1e-5)
     t0 = 0.5 / cell.frequency
-    zb, vb = ph.piston_state(t0, 0, cell.kernel_array())
+    zb, vb = sf.piston_state(t0, 0, cell.kernel_array())
     sim = edmd.Simulation(cell, grains, positions=[[5e-3, 5e-3, zb + grains.radius]],
                           velocities=[[0.0, 0.0, vb]], time=t0)
     sim.run(duration=0.49 / cell.frequency, progress=False)

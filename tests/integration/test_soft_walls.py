@@ -7,8 +7,8 @@ import pytest
 
 import edmd
 from edmd.event_engine import EventEngine
-from edmd.physics import piston_state
 from edmd.soft_engine import SoftEngine
+from edmd.surfaces import piston_state
 
 CELL = edmd.SpaceGrainsCell()
 GEOM = CELL.kernel_array()

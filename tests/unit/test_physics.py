@@ -118,107 +118,22 @@ def test_pair_contact_time_analytic():
     assert ph.pair_contact_time(pos3, vel, t_upd, 0, 1, geom, 2 * R, 0.0) == 0.0
 
 
-CELL = edmd.SpaceGrainsCell()
-GEOM = CELL.kernel_array()
-
-
-def _first_root_brute_force(z0, vz, side, t_from, t_max, n=400_001):
-    """First approaching contact by a dense scan and bisection (the reference)."""
-    t = np.linspace(t_from, t_max, n)
-    zb, zt = CELL.piston_positions(t)
-    z = z0 + vz * t
-    f = (z - R - zb) if side == 0 else (zt - z - R)
-    idx = np.nonzero((f[:-1] > 0) & (f[1:] <= 0))[0]
-    if len(idx) == 0:
-        return math.inf
-    a, b = t[idx[0]], t[idx[0] + 1]
-    for _ in range(80):
-        m = 0.5 * (a + b)
-        zb, zt = CELL.piston_positions(m)
-        zm = z0 + vz * m
-        fm = (zm - R - zb) if side == 0 else (zt - zm - R)
-        a, b = (m, b) if fm > 0 else (a, m)
-    return 0.5 * (a + b)
-
-
-@settings(max_examples=60, deadline=None)
-@given(st.floats(-0.02, 0.02), st.floats(-1.5, 1.5), st.integers(0, 1),
-       st.floats(0.0, 0.1))
-def test_piston_root_never_missed(z0, vz, side, t_from):
-    """The conservative search finds the first root that a dense scan finds (never later,
-    never a spurious one), within 1e-9 s."""
-    t_max = t_from + 0.15
-    zb, zt = CELL.piston_positions(t_from)
-    z_from = z0 + vz * t_from
-    assume(zb + R < z_from < zt - R)
-    expected = _first_root_brute_force(z0, vz, side, t_from, t_max)
-    t = t_from
-    found = False
-    for _ in range(1000):                      # resume after each iteration budget
-        t_ev, progress, found = ph.piston_contact_time(z0, vz, 0.0, side, t, t_max, GEOM, R)
-        if found or t_ev > t_max:
-            break
-        t = progress
-    if expected == math.inf:
-        assert not found or t_ev > t_max - 1e-6
-    else:
-        assert found
-        assert t_ev == pytest.approx(expected, abs=1e-9)
-        _, vp = ph.piston_state(t_ev, side, GEOM)
-        assert (vz - vp if side == 0 else vp - vz) < 0      # approaching at contact
-
-
-def test_piston_not_hit_again_right_after_leaving():
-    """A grain that has just bounced off the bottom piston is not predicted to hit it 'now';
-    if the accelerating piston catches it up again, that contact is found at the right time."""
-    t0 = 0.077                           # phase ~ 3 pi / 2: the piston accelerates upwards
-    zb, vb = ph.piston_state(t0, 0, GEOM)
-    for leave, catches_up in ((0.45, False), (0.02, True)):
-        vz = vb + leave
-        z0 = zb + R - vz * t0            # lazy state referred to t = 0
-        t, progress, found = ph.piston_contact_time(z0, vz, 0.0, 0, t0, 1.0, GEOM, R)
-        assert found == catches_up
-        if found:
-            assert t > t0 + 1e-4
-            expected = _first_root_brute_force(z0, vz, 0, t0 + 1e-7, t0 + 0.1)
-            assert t == pytest.approx(expected, abs=1e-9)
-
-
-def test_piston_carries_a_grain_at_rest_on_it():
-    """A grain at the piston's speed while the piston accelerates into the cell leaves
-    a tc faster than the piston (the carry rule); a real bounce is collide_wall's alone."""
-    t, tc = 0.075, 1e-5                  # phase 3 pi / 2: the bottom piston accelerates up most
-    a = ph.piston_acceleration_inward(t, GEOM)
-    assert a == pytest.approx(CELL.amplitude * (2 * math.pi * CELL.frequency) ** 2, rel=1e-12)
-    for side in (0, 1):
-        _, vp = ph.piston_state(t, side, GEOM)
+def test_collide_piston_lets_a_carried_grain_leave_at_v_min():
+    """A grain at the piston's speed leaves v_min faster than the piston; a real bounce is
+    collide_wall's alone; a negative v_min (piston decelerating) changes nothing."""
+    for side, vp in ((0, 0.2), (1, -0.3)):
         sgn = 1.0 if side == 0 else -1.0
         vel, omega = np.array([[0.1, 0.0, vp - sgn * 1e-15]]), np.zeros((1, 3))
-        assert ph.collide_piston(vel, omega, 0, side, t, GEOM, 0.9, 0.3, 0.35, R, tc)
-        assert sgn * (vel[0, 2] - vp) == pytest.approx(a * tc, rel=1e-12)
+        assert ph.collide_piston(vel, omega, 0, side, vp, 2e-4, 0.9, 0.3, 0.35, R)
+        assert sgn * (vel[0, 2] - vp) == pytest.approx(2e-4, rel=1e-12)
         bounce = np.array([[0.3, 0.0, vp - sgn * 1.2]])
         ref = bounce.copy()
-        assert ph.collide_piston(bounce, np.zeros((1, 3)), 0, side, t, GEOM, 0.8, 0.0, 0.35, R, tc)
+        assert ph.collide_piston(bounce, np.zeros((1, 3)), 0, side, vp, 2e-4, 0.8, 0.0, 0.35, R)
         assert ph.collide_wall(ref, np.zeros((1, 3)), 0, 0, 0, -sgn, vp, 0.8, 0.0, 0.35, R)
         np.testing.assert_array_equal(bounce, ref)
-    # piston decelerating (phase ~ pi / 2): no carry, the grain keeps its round-off speed
-    _, vp = ph.piston_state(0.027, 0, GEOM)
-    vel = np.array([[0.0, 0.0, vp - 1e-15]])
-    assert ph.collide_piston(vel, np.zeros((1, 3)), 0, 0, 0.027, GEOM, 0.9, 0.0, 0.35, R, tc)
-    assert abs(vel[0, 2] - vp) < 1e-14
-
-
-def test_piston_search_moves_on_at_the_clock_resolution():
-    """A grain touching the piston and leaving it at a round-off speed while the piston
-    accelerates into it: each step of the search is below the clock's resolution, yet it
-    finds the contact instead of returning the same instant (the run used to stall here)."""
-    t = 1.2912898324572928               # the stalled run: ulp(t) = 2.2e-16 s > 1e-15 T
-    zb, vb = ph.piston_state(t, 0, GEOM)
-    assert ph.piston_acceleration_inward(t, GEOM) > 0
-    vz = vb + 1e-15
-    z0 = zb + R - 3.8e-12 - vz * t
-    t_ev, progress, found = ph.piston_contact_time(z0, vz, 0.0, 0, t, t + 1e-3, GEOM, R)
-    assert found and t < t_ev < t + 1e-12
+        vel = np.array([[0.0, 0.0, vp - sgn * 1e-15]])
+        assert ph.collide_piston(vel, np.zeros((1, 3)), 0, side, vp, -2e-4, 0.9, 0.0, 0.35, R)
+        assert abs(vel[0, 2] - vp) < 1e-14
 
 
 def test_tc_rule():

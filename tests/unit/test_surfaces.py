@@ -1,0 +1,224 @@
+"""The container's surfaces: the piston root finder (property-based), the pistons' motion, and
+the cross-test of the one description (surface_distance) against the event engine's contact
+times and normals and the soft engine's forces."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+import edmd
+from edmd import physics as ph
+from edmd import surfaces as sf
+
+R = 0.5e-3
+
+
+CELL = edmd.SpaceGrainsCell()
+GEOM = CELL.kernel_array()
+
+
+def _first_root_brute_force(z0, vz, side, t_from, t_max, n=400_001):
+    """First approaching contact by a dense scan and bisection (the reference)."""
+    t = np.linspace(t_from, t_max, n)
+    zb, zt = CELL.piston_positions(t)
+    z = z0 + vz * t
+    f = (z - R - zb) if side == 0 else (zt - z - R)
+    idx = np.nonzero((f[:-1] > 0) & (f[1:] <= 0))[0]
+    if len(idx) == 0:
+        return math.inf
+    a, b = t[idx[0]], t[idx[0] + 1]
+    for _ in range(80):
+        m = 0.5 * (a + b)
+        zb, zt = CELL.piston_positions(m)
+        zm = z0 + vz * m
+        fm = (zm - R - zb) if side == 0 else (zt - zm - R)
+        a, b = (m, b) if fm > 0 else (a, m)
+    return 0.5 * (a + b)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-0.02, 0.02), st.floats(-1.5, 1.5), st.integers(0, 1),
+       st.floats(0.0, 0.1))
+def test_piston_root_never_missed(z0, vz, side, t_from):
+    """The conservative search finds the first root that a dense scan finds (never later,
+    never a spurious one), within 1e-9 s."""
+    t_max = t_from + 0.15
+    zb, zt = CELL.piston_positions(t_from)
+    z_from = z0 + vz * t_from
+    assume(zb + R < z_from < zt - R)
+    expected = _first_root_brute_force(z0, vz, side, t_from, t_max)
+    t = t_from
+    found = False
+    for _ in range(1000):                      # resume after each iteration budget
+        t_ev, progress, found = sf.piston_contact_time(z0, vz, 0.0, side, t, t_max, GEOM, R)
+        if found or t_ev > t_max:
+            break
+        t = progress
+    if expected == math.inf:
+        assert not found or t_ev > t_max - 1e-6
+    else:
+        assert found
+        assert t_ev == pytest.approx(expected, abs=1e-9)
+        _, vp = sf.piston_state(t_ev, side, GEOM)
+        assert (vz - vp if side == 0 else vp - vz) < 0      # approaching at contact
+
+
+def test_piston_not_hit_again_right_after_leaving():
+    """A grain that has just bounced off the bottom piston is not predicted to hit it 'now';
+    if the accelerating piston catches it up again, that contact is found at the right time."""
+    t0 = 0.077                           # phase ~ 3 pi / 2: the piston accelerates upwards
+    zb, vb = sf.piston_state(t0, 0, GEOM)
+    for leave, catches_up in ((0.45, False), (0.02, True)):
+        vz = vb + leave
+        z0 = zb + R - vz * t0            # lazy state referred to t = 0
+        t, progress, found = sf.piston_contact_time(z0, vz, 0.0, 0, t0, 1.0, GEOM, R)
+        assert found == catches_up
+        if found:
+            assert t > t0 + 1e-4
+            expected = _first_root_brute_force(z0, vz, 0, t0 + 1e-7, t0 + 0.1)
+            assert t == pytest.approx(expected, abs=1e-9)
+
+
+def test_piston_contact_speeds():
+    """The piston's velocity and v_min = a tc: positive while it accelerates into the cell
+    (phase 3 pi / 2: a = A omega^2 for both pistons), negative half a period later."""
+    tc = 1e-5
+    a = CELL.amplitude * CELL.angular_frequency ** 2
+    for side in (0, 1):
+        vp, v_min = sf.piston_contact_speeds(0.075, side, GEOM, tc)
+        assert vp == pytest.approx(0.0, abs=1e-12)
+        assert v_min == pytest.approx(a * tc, rel=1e-12)
+        vp, v_min = sf.piston_contact_speeds(0.025, side, GEOM, tc)
+        assert v_min == pytest.approx(-a * tc, rel=1e-12)
+
+
+def test_piston_search_moves_on_at_the_clock_resolution():
+    """A grain touching the piston and leaving it at a round-off speed while the piston
+    accelerates into it: each step of the search is below the clock's resolution, yet it
+    finds the contact instead of returning the same instant (the run used to stall here)."""
+    t = 1.2912898324572928               # the stalled run: ulp(t) = 2.2e-16 s > 1e-15 T
+    zb, vb = sf.piston_state(t, 0, GEOM)
+    assert sf.piston_acceleration_inward(t, GEOM) > 0
+    vz = vb + 1e-15
+    z0 = zb + R - 3.8e-12 - vz * t
+    t_ev, progress, found = sf.piston_contact_time(z0, vz, 0.0, 0, t, t + 1e-3, GEOM, R)
+    assert found and t < t_ev < t + 1e-12
+
+
+# -- the cross-test: one description, both engines ------------------------------------------------
+LAYOUTS = {"paper": edmd.SpaceGrainsCell(),
+           "3x2": edmd.SpaceGrainsCell(compartments=(3, 2), partition_height=20e-3),
+           "plain": edmd.SpaceGrainsCell(partition_height=0.0)}
+
+
+def _all_surfaces(geom):
+    """Every (kind, code) of a cell: side walls and partitions, end edges, pistons."""
+    kx, ky = int(geom[ph.G_KX]), int(geom[ph.G_KY])
+    nx, ny = sf.plane_counts(geom)
+    out = [(ph.EV_WALL, j) for j in range(nx + 1)] + [(ph.EV_WALL, kx + 1 + j) for j in range(ny + 1)]
+    if geom[ph.G_HALF_H] >= 0:
+        out += [(ph.EV_EDGE, 2 * j + top) for j in range(1, kx) for top in (0, 1)]
+        out += [(ph.EV_EDGE, 2 * (kx + 1) + 2 * j + top) for j in range(1, ky) for top in (0, 1)]
+    return out + [(ph.EV_PISTON, 0), (ph.EV_PISTON, 1)]
+
+
+def _soft_push(geom, point, t, n, depth=1e-6):
+    """The soft engine's wall force on a grain at rest pushed ``depth`` [m] beyond ``point``
+    along the normal n (stiffness 1 N/m, no damping, no friction): its acceleration."""
+    from edmd import _soft_kernel as sk
+    params = np.zeros(sk.S_SIZE)
+    params[sk.S_KN_WALL], params[sk.S_RADIUS], params[sk.S_MASS], params[sk.S_INERTIA] = \
+        1.0, R, 1.0, 1.0
+    zb, vb = sf.piston_state(t, 0, geom)
+    zt, vt = sf.piston_state(t, 1, geom)
+    pos = (np.asarray(point) + depth * np.asarray(n))[None, :]
+    acc, alpha = np.zeros((1, 3)), np.zeros((1, 3))
+    vel = np.array([[0.0, 0.0, 0.0]])
+    pistons = np.array([zb, 0.0, zt, 0.0, zb, zt])   # pistons' velocity left out: no damping
+    sk.wall_forces(pistons, pos, pos.copy(), vel, np.zeros((1, 3)), acc, alpha, geom, params,
+                   np.zeros(sk.SC_SIZE, np.int64), False)
+    return acc[0]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(sorted(LAYOUTS)), st.tuples(*[st.floats(0.0, 1.0)] * 3),
+       st.tuples(*[st.floats(-1.0, 1.0)] * 3), st.floats(0.0, 0.1))
+def test_event_contacts_and_soft_overlaps_describe_the_same_surfaces(layout, u, v, t0):
+    """From a random free point and velocity: the event engine's first contact (walls,
+    partition faces and edges, pistons) lies at distance R from that surface as
+    surface_distance sees it, no surface is closer than R on the way, the grain approaches
+    along the engine's normal, and the soft engine, given the grain 1 um beyond the contact,
+    pushes it back along that normal with exactly the overlap's force."""
+    cell = LAYOUTS[layout]
+    geom = cell.kernel_array()
+    lx, ly = cell.extent
+    zb, zt = sf.piston_state(t0, 0, geom)[0], sf.piston_state(t0, 1, geom)[0]
+    x0 = np.array([u[0] * lx, u[1] * ly, zb + u[2] * (zt - zb)])
+    assume(sf.clearance(*x0, geom, zb, zt) > R * 1.001)
+    v = np.asarray(v)
+    assume(np.linalg.norm(v) > 1e-3)
+    t, kind, code = sf.wall_contact_time(*x0, *v, t0, geom, R)
+    for side in (0, 1):
+        t_from, found = t0, False
+        while not found:                               # resume after each iteration budget
+            tp, t_from, found = sf.piston_contact_time(x0[2], v[2], t0, side, t_from, t, geom, R)
+            if tp >= t:                                # beyond the walls' contact (or never)
+                break
+        if found and tp < t:
+            t, kind, code = tp, ph.EV_PISTON, side
+    assert math.isfinite(t) and t >= t0
+    p = x0 + v * (t - t0)
+    zb, zt = sf.piston_state(t, 0, geom)[0], sf.piston_state(t, 1, geom)[0]
+    d, *n = sf.surface_distance(kind, code, *p, geom, zb, zt)
+    assert d == pytest.approx(R, rel=1e-9)
+    for s in np.linspace(t0, t, 41):                   # nothing touched earlier on the way
+        q = x0 + v * (s - t0)
+        za, zc = sf.piston_state(s, 0, geom)[0], sf.piston_state(s, 1, geom)[0]
+        assert sf.clearance(*q, geom, za, zc) >= R * (1 - 1e-9)
+    assert all(sf.surface_distance(k, c, *p, geom, zb, zt)[0] >= R * (1 - 1e-9)
+               for k, c in _all_surfaces(geom))
+    n = np.array(n)
+    wall_v = [0.0, 0.0, sf.piston_state(t, code, geom)[1] if kind == ph.EV_PISTON else 0.0]
+    assert np.dot(v - wall_v, n) > 0                   # approaching
+    if kind != ph.EV_PISTON:
+        np.testing.assert_array_equal(sf.wall_normal(*p, kind, code, geom), n)
+    acc = _soft_push(geom, p, t, n)
+    np.testing.assert_allclose(acc, -1e-6 * n, rtol=1e-6, atol=1e-15)
+
+
+def test_the_start_keeps_its_distance_from_every_surface():
+    """Random starts in every layout: no grain centre nearer than R to any surface."""
+    rng = np.random.default_rng(5)
+    for cell in LAYOUTS.values():
+        grains = edmd.Grains(n_grains=3000)
+        from edmd.initial import random_positions
+        pos = random_positions(cell, grains, rng)
+        half = cell.piston_distance / 2
+        assert sf.clearances(pos, cell.kernel_array(), -half, half).min() >= grains.radius
+
+
+def test_the_periodic_box_images_are_the_same_for_both_engines():
+    """Two grains across the box's boundary: the event engine's contact time (minimum image)
+    puts their centres 2R apart in the soft engine's minimum image."""
+    from edmd import _soft_kernel as sk
+    box = edmd.PeriodicBox(length=0.01)
+    geom = box.kernel_array()
+    rng = np.random.default_rng(2)
+    hits = 0
+    for _ in range(400):
+        near = rng.random(3) * 4 * R                        # by a corner: images differ
+        offset = rng.normal(size=3)
+        offset *= rng.uniform(2.1, 4) * R / np.linalg.norm(offset)
+        pos = np.mod([near, near + offset], box.length)
+        vel = rng.normal(size=(2, 3))
+        vel[1] -= 2 * offset / np.linalg.norm(offset)     # mostly approaching
+        t = ph.pair_contact_time(pos, vel, np.zeros(2), 0, 1, geom, 2 * R, 0.0)
+        if not math.isfinite(t):
+            continue
+        hits += 1
+        p = pos + vel * t
+        d = [sk._min_image(p[1, a] - p[0, a], box.length, True) for a in range(3)]
+        assert np.linalg.norm(d) == pytest.approx(2 * R, rel=1e-9)
+    assert hits > 200

@@ -6,10 +6,9 @@
 4
 """
 from .event_engine import EventEngine, StalledRunError
+from .files import Run, RunFileError, export_xyz, load, read_run_file
 from .geometry import PeriodicBox, SpaceGrainsCell
-from .io import RunFileError, export_xyz, load, read_run_file
 from .params import Grains, SoftContact
-from .run import Run
 from .simulation import Simulation
 from .sweep import SweepResult, sweep
 

@@ -32,14 +32,14 @@ from .units import MM
 
 
 def _run_file(run_or_path):
-    """The :class:`~edmd.io.RunFile` behind ``run_or_path`` (a path or a RunFile)."""
-    from .io import RunFile, read_run_file
+    """The :class:`~edmd.files.RunFile` behind ``run_or_path`` (a path or a RunFile)."""
+    from .files import RunFile, read_run_file
     if isinstance(run_or_path, RunFile):
         return run_or_path
     if isinstance(run_or_path, (str, Path)):
         return read_run_file(run_or_path)
     raise ParameterError(f"run_or_path={run_or_path!r} must be a run file path or an "
-                         "edmd.io.RunFile: snapshots are stored in run files (record with "
+                         "edmd.files.RunFile: snapshots are stored in run files (record with "
                          "Simulation.run(..., out='run.h5', snapshot_every=k))")
 
 
@@ -61,7 +61,7 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
 
     Parameters
     ----------
-    run_or_path : str, Path or edmd.io.RunFile
+    run_or_path : str, Path or edmd.files.RunFile
         A run file holding snapshots (or the record read from one by
         :func:`edmd.read_run_file`).
     out : str or Path

@@ -23,7 +23,7 @@ import math
 import sys
 from pathlib import Path
 
-from .io import RunFileError
+from .files import RunFileError
 from .params import PAPER_GRAINS, ParameterError
 from .units import MM
 
@@ -187,7 +187,7 @@ def cmd_run(a) -> int:
 
 
 def cmd_resume(a) -> int:
-    from .io import read_run_file
+    from .files import read_run_file
     from .simulation import Simulation
     rf = read_run_file(a.file)
     if rf.complete and (a.periods is None or a.periods == rf.periods_done):
@@ -199,7 +199,7 @@ def cmd_resume(a) -> int:
 
 
 def cmd_info(a) -> int:
-    from .io import describe, read_run_file
+    from .files import describe, read_run_file
     print(describe(read_run_file(a.file)))
     return 0
 
@@ -275,7 +275,7 @@ def cmd_sweep(a) -> int:
 
 
 def _run_files(paths) -> list:
-    from .io import read_run_file
+    from .files import read_run_file
     return [read_run_file(p) for p in paths]
 
 
@@ -477,7 +477,7 @@ def cmd_compile(a) -> int:
 
 
 def cmd_xyz(a) -> int:
-    from .io import export_xyz
+    from .files import export_xyz
     n = export_xyz(a.file, a.out)
     print(f"wrote {n} frame(s) to {a.out}")
     return 0

@@ -59,7 +59,6 @@ def fillings(runs, ax=None, *, labels=None, reference: bool = True):
 def frame(rf, index: int = -1):
     """Positions (n, 3) [m] of snapshot ``index`` of a run file (the checkpoint state when it
     has no snapshot) and a label with the time in periods."""
-    from .io import positions_at_checkpoint
     period = getattr(rf.container, "period", None)
     s = rf.snapshots
     if len(s):
@@ -68,7 +67,7 @@ def frame(rf, index: int = -1):
                                  f"snapshots (frame in [{-len(s)}, {len(s) - 1}])")
         pos, t = s.position[index], float(s.time[index])
     else:
-        pos, t = positions_at_checkpoint(rf), rf.checkpoint.time
+        pos, t = rf.positions_at_checkpoint(), rf.checkpoint.time
     label = f"t = {t / period:g} T" if period else f"t = {t:g} s"
     return pos, label
 

@@ -8,10 +8,10 @@ import time as _time
 
 import numpy as np
 
+from .files import Run, transition_counts
 from .geometry import PeriodicBox, SpaceGrainsCell
 from .initial import random_positions, random_velocities
 from .params import INERTIA_FACTOR, Grains, ParameterError
-from .run import Run, transition_counts
 from .warmup import prepare
 
 
@@ -135,12 +135,12 @@ class Simulation:
     @classmethod
     def from_file(cls, path) -> "Simulation":
         """The simulation of a run file, restored at its checkpoint (engine state and RNG)."""
-        from .io import read_run_file
+        from .files import read_run_file
         return cls._from_record(read_run_file(path), path)
 
     @classmethod
     def _from_record(cls, rf, path) -> "Simulation":
-        from .io import RunFileError, generator_from_state
+        from .files import RunFileError, generator_from_state
         c = rf.checkpoint
         if c is None:
             raise RunFileError(f"{path}: the file holds no checkpoint to resume from")
@@ -182,7 +182,7 @@ class Simulation:
         Run
             The whole recording, from its first sample.
         """
-        from .io import read_run_file
+        from .files import read_run_file
         rf = read_run_file(path)
         if n_periods is not None:
             if not (isinstance(n_periods, (int, np.integer)) and n_periods >= rf.periods_done):
@@ -300,7 +300,7 @@ class Simulation:
             Called as ``callback(simulation, sample_index)`` after every sample (and after the
             checkpoint of that sample, if any).
         out : str or Path, optional
-            Run file to record into (see :mod:`edmd.io`). With ``n_periods`` it is written at
+            Run file to record into (see :mod:`edmd.files`). With ``n_periods`` it is written at
             the start, at every checkpoint and at the end; with ``duration`` at the end only.
         checkpoint_every : int
             Write the run and the full engine state every this many periods (global period
@@ -314,7 +314,7 @@ class Simulation:
 
     def _record(self, path, rf, run, complete) -> None:
         """Write ``run`` and, when the clock is at its last sample, the checkpoint."""
-        from .io import Checkpoint, write_run_file
+        from .files import Checkpoint, write_run_file
         period = getattr(self.container, "period", None)
         rf.container, rf.run, rf.complete = self.container, run, complete
         rf.checkpoint = None if self.time != run.times[-1] else Checkpoint(time=self.time, engine=self.engine.name,
@@ -325,7 +325,7 @@ class Simulation:
 
     def _run(self, n_periods, duration, progress, callback, out, checkpoint_every,
              snapshot_every, prior) -> Run:
-        from .io import RunFile, Snapshots
+        from .files import RunFile, Snapshots
         samples, t_end = self._sample_times(n_periods, duration)
         for name, every in (("checkpoint_every", checkpoint_every),
                             ("snapshot_every", snapshot_every)):

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io import RunFileError, read_run_file
+from .files import RunFileError, read_run_file
 from .params import ParameterError
 from .simulation import Simulation, split_parameters
 
@@ -79,7 +79,7 @@ class SweepRecord:
 
     def load(self):
         """The :class:`~edmd.Run` of this record."""
-        from .io import load
+        from .files import load
         return load(self.path)
 
 

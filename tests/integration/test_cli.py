@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import edmd
-from edmd.io import RunFileError, read_run_file
+from edmd.files import RunFileError, read_run_file
 
 EXE = shutil.which("granular-demon")
 RUN = ["run", "--grains", "150", "--periods", "40", "--seed", "1", "--checkpoint-every", "3"]

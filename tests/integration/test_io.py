@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import edmd
-from edmd.io import RunFileError, read_run_file
+from edmd.files import RunFileError, read_run_file
 
 N, PERIODS = 60, 6
 
@@ -58,7 +58,7 @@ def test_round_trip(straight):
     assert rf.complete and rf.periods_done == PERIODS and rf.seed == 3
     assert rf.container == edmd.SpaceGrainsCell() and rf.grains == edmd.Grains(n_grains=N)
     assert rf.snapshots.step.tolist() == [0, 3, 6]
-    assert np.allclose(rf.snapshots.position[-1], edmd.io.positions_at_checkpoint(rf))
+    assert np.allclose(rf.snapshots.position[-1], rf.positions_at_checkpoint())
     assert rf.checkpoint.period_index == PERIODS
 
 
@@ -221,20 +221,20 @@ def test_not_plain_parameter_is_refused(tmp_path):
 def test_full_disk_keeps_the_last_good_file(straight, tmp_path, monkeypatch):
     import errno
 
-    from edmd import io
+    from edmd.files import record
     path, run = straight
-    real_fill, calls = io._fill, []
+    real_fill, calls = record._fill, []
 
     def failing_fill(*args):
         calls.append(1)
         if len(calls) == 3:
             raise OSError(errno.ENOSPC, "No space left on device")
         return real_fill(*args)
-    monkeypatch.setattr(io, "_fill", failing_fill)
+    monkeypatch.setattr(record, "_fill", failing_fill)
     out = tmp_path / "full.h5"
     with pytest.raises(OSError, match="No space left"):
         _sim().run(PERIODS, out=out, checkpoint_every=2, snapshot_every=3)
-    monkeypatch.setattr(io, "_fill", real_fill)
+    monkeypatch.setattr(record, "_fill", real_fill)
     assert not out.with_name(out.name + ".tmp").exists()
     assert read_run_file(out).periods_done == 2
     assert np.array_equal(edmd.Simulation.resume(out).fillings, run.fillings)

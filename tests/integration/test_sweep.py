@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import edmd
-from edmd.io import read_run_file
+from edmd.files import read_run_file
 
 VARY = {"n_grains": [40, 60]}
 SEEDS = [1, 2]

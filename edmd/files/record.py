@@ -1,4 +1,6 @@
-"""Run files (HDF5): the run, its parameters, its latest checkpoint and snapshots.
+"""The record of a run: :class:`Run` (the sampled observables) and its HDF5 run file
+(:class:`RunFile`: the run, its parameters, its latest checkpoint and snapshots), written
+and read with checksums.
 
 One file holds one recording and is rewritten atomically (write ``<path>.tmp`` in the same
 folder, flush, fsync, ``os.replace``) at every checkpoint, so a file on disk is always a
@@ -29,7 +31,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,10 +38,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .geometry import PeriodicBox, SpaceGrainsCell
-from .params import Grains, ParameterError
-from .run import Run
-from .units import MM
+from ..geometry import PeriodicBox, SpaceGrainsCell
+from ..params import Grains, ParameterError
+from ._attrs import from_attr, read_attrs, write_attrs
 
 SCHEMA_VERSION = 1
 FORMAT = "granular-demon run"
@@ -53,43 +53,79 @@ class RunFileError(ValueError):
     """A run file that is missing, unreadable, truncated, corrupt or of another schema."""
 
 
-# -- plain attribute values ----------------------------------------------------------------------
-def _to_attr(name, value):
-    if value is None:
-        return h5py.Empty("f8")
-    if isinstance(value, (bool, np.bool_, str)):
-        return value
-    if isinstance(value, (int, float, np.integer, np.floating)):
-        return value
-    if isinstance(value, (tuple, list, np.ndarray)):
-        arr = np.asarray(value)
-        if arr.dtype.kind in "biuf":
-            return arr
-    raise ValueError(f"{name}={value!r} is not a plain value: it must be None, a number, "
-                     "a string or a sequence of numbers")
+# -- the run ---------------------------------------------------------------------------------------
+def transition_counts(before: np.ndarray, after: np.ndarray, n_compartments: int) -> np.ndarray:
+    """(K, K) counts of grains in compartment i at ``before`` and in j at ``after``."""
+    k = n_compartments
+    return np.bincount(before * k + after, minlength=k * k).reshape(k, k)
 
 
-def _from_attr(value):
-    if isinstance(value, h5py.Empty):
-        return None
-    if isinstance(value, bytes):
-        return value.decode()
-    if isinstance(value, np.ndarray):
-        return tuple(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
+@dataclass(eq=False)
+class Run:
+    """Sampled observables of one :meth:`Simulation.run` call.
+
+    Attributes
+    ----------
+    fillings : int array (n_samples + 1, K)
+        Grains per compartment at each sample (period boundary); row 0 is the start.
+    transitions : int array (n_samples, K, K)
+        ``transitions[t, i, j]``: grains in compartment i at sample t and in j at sample t + 1.
+    times : float array (n_samples + 1,) [s]
+        Sample times.
+    stats : dict
+        What happened during the call: events, collisions (grain-grain), wall_collisions,
+        piston_collisions, tc_collisions, wall_time_s, events_per_s, ...
+    kinetic_energy : float array (n_samples + 1,) [J]
+        Kinetic energy (translation and rotation) at each sample.
+    metadata : dict
+        Parameters of the container, grains and engine, seed.
+    """
+
+    fillings: np.ndarray
+    transitions: np.ndarray
+    times: np.ndarray
+    stats: dict
+    kinetic_energy: np.ndarray
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples after the start."""
+        return len(self.fillings) - 1
+
+    @property
+    def n_compartments(self) -> int:
+        """Number K of compartments."""
+        return self.fillings.shape[1]
+
+    @property
+    def n_grains(self) -> int:
+        """Number of grains."""
+        return int(self.fillings[0].sum())
+
+    def __repr__(self) -> str:
+        return (f"Run(n_grains={self.n_grains}, n_samples={self.n_samples}, "
+                f"K={self.n_compartments}, final fillings={self.fillings[-1].tolist()}, "
+                f"events={self.stats.get('events')})")
+
+    def save(self, path) -> None:
+        """Write this run (no checkpoint, no snapshots) to an HDF5 run file (:mod:`edmd.files`);
+        its container, grains, engine and seed come from :attr:`metadata`."""
+        save_run(path, self)
+
+    @classmethod
+    def load(cls, path) -> "Run":
+        """The run recorded in an HDF5 run file (verified; see :func:`read_run_file`)."""
+        return load(path)
+
+    def plot(self, ax=None):
+        """Fillings against t / T with the homogeneous filling N / K (:func:`edmd.plot.fillings`);
+        returns the Axes."""
+        from ..plot import fillings
+        return fillings(self, ax)
 
 
-def _write_attrs(group, values: dict) -> None:
-    for key, value in values.items():
-        group.attrs[key] = _to_attr(key, value)
-
-
-def _read_attrs(group) -> dict:
-    return {key: _from_attr(group.attrs[key]) for key in group.attrs}
-
-
+# -- the run file ---------------------------------------------------------------------------------
 def _dataclass_from_attrs(cls, values: dict, where: str):
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = set(values) - names
@@ -100,7 +136,6 @@ def _dataclass_from_attrs(cls, values: dict, where: str):
     return cls(**kwargs)
 
 
-# -- the record -------------------------------------------------------------------------------------
 @dataclass(eq=False)
 class Checkpoint:
     """The full engine state at a period boundary.
@@ -218,6 +253,18 @@ class RunFile:
         """Number of samples recorded after the start."""
         return self.run.n_samples
 
+    def positions_at_checkpoint(self) -> np.ndarray:
+        """(n, 3) grain positions [m] at the checkpoint time (lazy positions moved to the clock)."""
+        c = self.checkpoint
+        if c is None:
+            raise RunFileError("the file holds no checkpoint")
+        pos = np.asarray(c.state["positions"])
+        if "update_times" in c.state:
+            pos = pos + np.asarray(c.state["velocities"]) * (c.time - c.state["update_times"])[:, None]
+        if isinstance(self.container, PeriodicBox):
+            pos = self.container.wrap(pos)
+        return pos
+
 
 # -- checksum ----------------------------------------------------------------------------------------
 def _digest(f) -> tuple[str, dict]:
@@ -229,7 +276,7 @@ def _digest(f) -> tuple[str, dict]:
     f.visit(names.append)
     for name in ["", *sorted(names)]:
         obj = f[name] if name else f
-        attrs = {k: _from_attr(obj.attrs[k]) for k in obj.attrs if name or k != "checksum"}
+        attrs = {k: from_attr(obj.attrs[k]) for k in obj.attrs if name or k != "checksum"}
         h.update(f"{name}|{sorted(attrs.items())!r}|".encode())
         if isinstance(obj, h5py.Dataset):
             arr = np.ascontiguousarray(obj[()])
@@ -269,7 +316,7 @@ def write_run_file(path, rf: RunFile) -> None:
     OSError
         If the folder does not exist or is not writable.
     """
-    from . import __version__
+    from .. import __version__
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     datasets = _datasets_of(rf)
@@ -304,30 +351,30 @@ def _fill(f, rf: RunFile, datasets: dict, version: str) -> None:
     creator.attrs["name"] = "granular-demon"
     creator.attrs["version"] = version
     par = f.create_group("parameters")
-    _write_attrs(par, {"container_type": type(rf.container).__name__, "engine": rf.engine,
+    write_attrs(par, {"container_type": type(rf.container).__name__, "engine": rf.engine,
                        "seed": rf.seed, "package_version": version,
                        "n_periods": int(rf.n_periods), "start_period": int(rf.start_period),
                        "checkpoint_every": int(rf.checkpoint_every),
                        "snapshot_every": int(rf.snapshot_every),
                        "initial_fillings": rf.initial_fillings})
-    _write_attrs(par.create_group("container"), dataclasses.asdict(rf.container))
-    _write_attrs(par.create_group("grains"), dataclasses.asdict(rf.grains))
-    _write_attrs(par.create_group("engine_options"), rf.engine_options)
+    write_attrs(par.create_group("container"), dataclasses.asdict(rf.container))
+    write_attrs(par.create_group("grains"), dataclasses.asdict(rf.grains))
+    write_attrs(par.create_group("engine_options"), rf.engine_options)
     for path, arr in datasets.items():
         f.create_dataset(path, data=arr)
-    _write_attrs(f["run"].create_group("stats"), rf.run.stats)
-    _write_attrs(f["run"].create_group("metadata"), rf.run.metadata)
+    write_attrs(f["run"].create_group("stats"), rf.run.stats)
+    write_attrs(f["run"].create_group("metadata"), rf.run.metadata)
     f["run/times"].attrs["unit"] = "s"
     f["run/kinetic_energy"].attrs["unit"] = "J"
     if rf.checkpoint is not None:
         c = rf.checkpoint
-        _write_attrs(f["checkpoint"], {"time": float(c.time), "period_index": int(c.period_index),
+        write_attrs(f["checkpoint"], {"time": float(c.time), "period_index": int(c.period_index),
                                        "engine": c.engine,
                                        "rng_state": json.dumps(_plain_rng_state(c.rng_state))})
     box = f["particles/all"].create_group("box")
     box.attrs["dimension"] = 3
     box.attrs["boundary"] = np.array([b.encode() for b in _boundary(rf.container)])
-    box.create_dataset("edges", data=_edges(rf.container))
+    box.create_dataset("edges", data=edges(rf.container))
     for name, unit in (("position", "m"), ("velocity", "m s-1")):
         f[f"particles/all/{name}/value"].attrs["unit"] = unit
         f[f"particles/all/{name}/time"].attrs["unit"] = "s"
@@ -339,11 +386,9 @@ def _boundary(container) -> tuple:
     return ("periodic",) * 3 if isinstance(container, PeriodicBox) else ("none",) * 3
 
 
-def _edges(container) -> np.ndarray:
-    if isinstance(container, PeriodicBox):
-        return np.full(3, container.length)
-    lx, ly = container.extent
-    lo, hi = container.z_range
+def edges(container) -> np.ndarray:
+    """The container's largest extents (x, y, z) [m]: the H5MD box edges."""
+    (lx, ly), (lo, hi) = container.extent, container.z_range
     return np.array([lx, ly, hi - lo])
 
 
@@ -400,22 +445,22 @@ def read_run_file(path) -> RunFile:
 
 
 def _read(f, path: Path) -> RunFile:
-    if _from_attr(f.attrs.get("format", b"")) != FORMAT:
+    if from_attr(f.attrs.get("format", b"")) != FORMAT:
         raise RunFileError(f"{path}: not a {FORMAT} file")
-    version = _from_attr(f.attrs.get("schema_version", -1))
+    version = from_attr(f.attrs.get("schema_version", -1))
     if version != SCHEMA_VERSION:
         raise RunFileError(f"{path}: schema_version={version!r} is not supported: it must be "
                            f"{SCHEMA_VERSION}")
     digest, datasets = _digest(f)
-    if digest != _from_attr(f.attrs.get("checksum", "")):
+    if digest != from_attr(f.attrs.get("checksum", "")):
         raise RunFileError(f"{path}: checksum mismatch: the file is corrupt")
-    par = _read_attrs(f["parameters"])
+    par = read_attrs(f["parameters"])
     ctype = par["container_type"]
     if ctype not in _CONTAINERS:
         raise RunFileError(f"{path}: container_type={ctype!r} must be one of {sorted(_CONTAINERS)}")
-    container = _dataclass_from_attrs(_CONTAINERS[ctype], _read_attrs(f["parameters/container"]),
+    container = _dataclass_from_attrs(_CONTAINERS[ctype], read_attrs(f["parameters/container"]),
                                       str(path))
-    grains = _dataclass_from_attrs(Grains, _read_attrs(f["parameters/grains"]), str(path))
+    grains = _dataclass_from_attrs(Grains, read_attrs(f["parameters/grains"]), str(path))
     fill, trans = datasets["run/fillings"], datasets["run/transitions"]
     times, energy = datasets["run/times"], datasets["run/kinetic_energy"]
     s = len(fill) - 1
@@ -425,10 +470,10 @@ def _read(f, path: Path) -> RunFile:
                                          [grains.n_grains] * (s + 1)):
         raise RunFileError(f"{path}: inconsistent /run datasets")
     run = Run(fillings=fill, transitions=trans, times=times, kinetic_energy=energy,
-              stats=_read_attrs(f["run/stats"]), metadata=_read_attrs(f["run/metadata"]))
+              stats=read_attrs(f["run/stats"]), metadata=read_attrs(f["run/metadata"]))
     checkpoint = None
     if "checkpoint" in f:
-        c = _read_attrs(f["checkpoint"])
+        c = read_attrs(f["checkpoint"])
         state = {key[len("checkpoint/state/"):]: arr for key, arr in datasets.items()
                  if key.startswith("checkpoint/state/")}
         state["time"] = float(c["time"])
@@ -447,13 +492,13 @@ def _read(f, path: Path) -> RunFile:
     snapshots = Snapshots(step, datasets["particles/all/position/time"], pos, vel)
     fillings0 = par["initial_fillings"]
     return RunFile(container=container, grains=grains, engine=par["engine"], run=run,
-                   snapshots=snapshots, engine_options=_read_attrs(f["parameters/engine_options"]),
+                   snapshots=snapshots, engine_options=read_attrs(f["parameters/engine_options"]),
                    seed=par["seed"], n_periods=int(par["n_periods"]),
                    start_period=int(par["start_period"]),
                    checkpoint_every=int(par["checkpoint_every"]),
                    snapshot_every=int(par["snapshot_every"]),
                    initial_fillings=None if fillings0 is None else tuple(int(x) for x in fillings0),
-                   checkpoint=checkpoint, complete=bool(_from_attr(f.attrs["complete"])),
+                   checkpoint=checkpoint, complete=bool(from_attr(f.attrs["complete"])),
                    package_version=str(par["package_version"]))
 
 
@@ -488,98 +533,3 @@ def _objects_of(metadata: dict):
             values["compartments"] = tuple(int(x) for x in values["compartments"])
         fields[prefix] = cls(**values)
     return fields["container."], fields["grains."]
-
-
-def positions_at_checkpoint(rf: RunFile) -> np.ndarray:
-    """(n, 3) grain positions [m] at the checkpoint time (lazy positions moved to the clock)."""
-    c = rf.checkpoint
-    if c is None:
-        raise RunFileError("the file holds no checkpoint")
-    pos = np.asarray(c.state["positions"])
-    if "update_times" in c.state:
-        pos = pos + np.asarray(c.state["velocities"]) * (c.time - c.state["update_times"])[:, None]
-    if isinstance(rf.container, PeriodicBox):
-        pos = rf.container.wrap(pos)
-    return pos
-
-
-def describe(rf: RunFile) -> str:
-    """A few lines on what a run file holds (the ``info`` subcommand)."""
-    r, c, g = rf.run, rf.container, rf.grains
-    lines = [f"run file, schema {SCHEMA_VERSION}, written by granular-demon {rf.package_version}",
-             f"status: {'complete' if rf.complete else 'incomplete'} "
-             f"({rf.periods_done} of {rf.n_periods} periods)"]
-    if isinstance(c, SpaceGrainsCell):
-        lx, ly = c.extent
-        stop = "never" if math.isinf(c.drive_stop) else f"{c.drive_stop * c.frequency:g} periods"
-        lines.append(f"cell: {lx / MM:g} x {ly / MM:g} mm, L = {c.piston_distance / MM:g} mm, "
-                     f"A = {c.amplitude / MM:g} mm, f = {c.frequency:g} Hz, "
-                     f"h = {c.partition_height / MM:g} mm, compartments "
-                     f"{c.compartments[0]}x{c.compartments[1]}, drive stops: {stop}")
-    else:
-        lines.append(f"periodic box: {c.length / MM:g} mm")
-    lines.append(f"grains: {g.n_grains}, R = {g.radius / MM:g} mm, eps = {g.restitution:g}, "
-                 f"wall eps = {g.effective_wall_restitution:g}, mu = {g.friction:g}")
-    lines.append(f"engine: {rf.engine} {rf.engine_options or ''}".rstrip()
-                 + f", seed: {rf.seed}")
-    lines.append(f"fillings: start {r.fillings[0].tolist()}, last {r.fillings[-1].tolist()}")
-    lines.append(f"time: {r.times[0]:g} .. {r.times[-1]:g} s")
-    ev = r.stats.get("events")
-    if ev is not None:
-        lines.append(f"events: {ev}, events/s: {r.stats.get('events_per_s', float('nan')):.3g}")
-    if rf.checkpoint is not None:
-        lines.append(f"checkpoint: period {rf.checkpoint.period_index} "
-                     f"(t = {rf.checkpoint.time:g} s), every {rf.checkpoint_every or '-'} periods")
-    lines.append(f"snapshots: {len(rf.snapshots)}"
-                 + (f" (every {rf.snapshot_every} periods)" if rf.snapshot_every else ""))
-    return "\n".join(lines)
-
-
-def export_xyz(path, out, *, frames=None) -> int:
-    """Write the snapshots of a run file as extended XYZ, which OVITO and ASE open.
-
-    One frame per snapshot: positions [mm], velocities [m/s], radius [mm] and the 1-based
-    compartment of each grain; species "Si" (glass) so that ASE accepts the element; the
-    lattice is the cell's largest extent [mm] with its ``Origin`` at the lowest piston reach.
-
-    Parameters
-    ----------
-    path : str or Path
-        The run file.
-    out : str or Path
-        The ``.xyz`` file to write.
-    frames : sequence of int, optional
-        Frame indices (default all; the checkpoint state if there is no snapshot).
-
-    Returns
-    -------
-    int
-        Number of frames written.
-    """
-    rf = read_run_file(path)
-    s = rf.snapshots
-    if len(s):
-        idx = range(len(s)) if frames is None else frames
-        data = [(int(s.step[i]), float(s.time[i]), s.position[i], s.velocity[i]) for i in idx]
-    else:
-        c = rf.checkpoint
-        if c is None:
-            raise RunFileError(f"{path}: no snapshot and no checkpoint to export")
-        data = [(c.period_index, c.time, positions_at_checkpoint(rf), np.asarray(c.state["velocities"]))]
-    comp = rf.container.compartment_of
-    ex, ey, ez = _edges(rf.container) / MM
-    z0 = 0.0 if isinstance(rf.container, PeriodicBox) else rf.container.z_range[0] / MM
-    pbc = "T T T" if isinstance(rf.container, PeriodicBox) else "F F F"
-    r_mm = rf.grains.radius / MM
-    tmp = Path(str(out) + ".tmp")
-    with open(tmp, "w") as fh:
-        for step, t, pos, vel in data:
-            fh.write(f"{len(pos)}\n")
-            fh.write(f'Lattice="{ex:.6g} 0 0 0 {ey:.6g} 0 0 0 {ez:.6g}" Origin="0 0 {z0:.6g}" '
-                     'Properties=species:S:1:pos:R:3:vel:R:3:radius:R:1:compartment:I:1 '
-                     f'Time={t:.9g} Step={step} pbc="{pbc}" units="pos:mm vel:m/s radius:mm"\n')
-            for p, v, c in zip(pos / MM, vel, comp(pos)):
-                fh.write(f"Si {p[0]:.6f} {p[1]:.6f} {p[2]:.6f} {v[0]:.6g} {v[1]:.6g} "
-                         f"{v[2]:.6g} {r_mm:g} {int(c) + 1}\n")
-    os.replace(tmp, out)
-    return len(data)

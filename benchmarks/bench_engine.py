@@ -27,10 +27,10 @@ from collections import namedtuple
 import numpy as np
 
 import edmd
-from edmd import _event_kernel as k
-from edmd import _event_queue as q
-from edmd._huge_pages import on_huge_pages
 from edmd._jit import jit
+from edmd.engines.event import kernel as k
+from edmd.engines.event import queue as q
+from edmd.engines.event.huge_pages import on_huge_pages
 
 TARGET_COLLISIONS_PER_S = 600_000       # issue 2: periodic elastic gas, N = 4000, phi = 0.1
 TARGET_PAPER_RUN_S = 180.0              # issue 2: N = 4200 x 1200 periods
@@ -95,7 +95,7 @@ def bench_box(n, phi, collisions_per_grain=20, repeats=3):
 
 
 def bench_cell(n, n_periods, grains=None):
-    """The paper's cell from a uniform start (compiled before the clock starts: edmd.warmup),
+    """The paper's cell from a uniform start (compiled before the clock starts: edmd.engines.warmup),
     smooth grains unless ``grains`` is given."""
     grains = edmd.Grains(n_grains=n) if grains is None else grains
     sim = edmd.Simulation(edmd.SpaceGrainsCell(), grains, seed=1)

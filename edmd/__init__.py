@@ -5,7 +5,7 @@
 >>> cell.n_compartments
 4
 """
-from .event_engine import EventEngine, StalledRunError
+from .engines.event.engine import EventEngine, StalledRunError
 from .files import Run, RunFileError, export_xyz, load, read_run_file
 from .geometry import PeriodicBox, SpaceGrainsCell
 from .params import Grains, SoftContact

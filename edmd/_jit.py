@@ -16,8 +16,9 @@ from numba.core import caching
 PACKAGE = Path(__file__).resolve().parent
 #: The modules whose numba functions call one another (inlined): one cache key for all.
 #: (and the modules whose constants they read: params.py gives INERTIA_FACTOR).
-KERNEL_MODULES = ("_jit.py", "physics.py", "surfaces.py", "params.py", "_linked_lists.py", "_event_queue.py",
-                  "_event_kernel.py", "_soft_kernel.py", "initial.py")
+KERNEL_MODULES = ("_jit.py", "physics.py", "surfaces.py", "params.py", "initial.py",
+                  "engines/event/linked_lists.py", "engines/event/queue.py",
+                  "engines/event/kernel.py", "engines/soft/kernel.py")
 
 
 def kernel_sources_hash() -> bytes:
@@ -38,7 +39,8 @@ class _KernelSourcesStamp:
 
     @classmethod
     def from_function(cls, py_func, py_file):
-        if Path(py_file).resolve().parent != PACKAGE or Path(py_file).name not in KERNEL_MODULES:
+        path = Path(py_file).resolve()
+        if not path.is_relative_to(PACKAGE) or path.relative_to(PACKAGE).as_posix() not in KERNEL_MODULES:
             return None
         return super().from_function(py_func, py_file)
 

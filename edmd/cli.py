@@ -471,7 +471,7 @@ def cmd_animate(a) -> int:
 
 
 def cmd_compile(a) -> int:
-    from .warmup import compile_all
+    from .engines.warmup import compile_all
     compile_all()
     return 0
 

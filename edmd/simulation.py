@@ -8,27 +8,12 @@ import time as _time
 
 import numpy as np
 
+from .engines import engine_class
+from .engines.warmup import prepare
 from .files import Run, transition_counts
 from .geometry import PeriodicBox, SpaceGrainsCell
 from .initial import random_positions, random_velocities
 from .params import INERTIA_FACTOR, Grains, ParameterError
-from .warmup import prepare
-
-
-def _engine_class(engine):
-    if not isinstance(engine, str):
-        return engine
-    if engine == "event":
-        from .event_engine import EventEngine
-        return EventEngine
-    if engine == "oracle":
-        from .oracle import OracleEngine
-        return OracleEngine
-    if engine == "soft":
-        from .soft_engine import SoftEngine
-        return SoftEngine
-    raise ParameterError(f"engine={engine!r} is not known: engine must be 'event', 'soft' or "
-                         "'oracle' (or an engine class)")
 
 
 def split_parameters(parameters):
@@ -94,7 +79,7 @@ class Simulation:
         if not isinstance(grains, Grains):
             raise ParameterError(f"grains={grains!r} must be an edmd.Grains")
         container.check_grains(grains)
-        cls = _engine_class(engine)
+        cls = engine_class(engine)
         if seed is None:   # draw one, so that every run can be repeated from its record
             seed = int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> 1)
         self.container, self.grains, self.seed = container, grains, seed
@@ -149,9 +134,9 @@ class Simulation:
         sim.rng = generator_from_state(c.rng_state)
         sim.engine_options = dict(rf.engine_options)
         sim.initial_fillings = rf.initial_fillings
-        prepare(_engine_class(c.engine))
+        prepare(engine_class(c.engine))
         try:
-            sim.engine = _engine_class(c.engine)(rf.container, rf.grains, **c.state,
+            sim.engine = engine_class(c.engine)(rf.container, rf.grains, **c.state,
                                                  **sim.engine_options)
         except TypeError as exc:
             raise RunFileError(f"{path}: the checkpoint does not fit engine {c.engine!r}: "

@@ -36,7 +36,7 @@ PHASES = (0.0, 0.25, 0.5, 0.75)
 #: Periods per block of the summed squared speeds per height bin (``v2_sum`` [m^2/s^2]).
 KE_BLOCK = 10
 #: The event engine's raw counter columns, as an onset record's ``counters`` holds them
-#: (``edmd._event_kernel.C_*`` order; the wall column counts faces only, without edges).
+#: (``edmd.engines.event.kernel.C_*`` order; the wall column counts faces only, without edges).
 COUNTER_NAMES = ("events", "pair_collisions", "wall_face_collisions", "edge_collisions",
                  "piston_collisions", "cell_crossings", "horizon_events", "stale_events",
                  "tc_collisions")

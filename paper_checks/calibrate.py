@@ -6,7 +6,7 @@ with our engine, how the paper's MD observables move with them:
 - eps in {0.8, 0.85, 0.9, 0.95} x mu in {0, 0.1, 0.2, 0.3, 0.5} (rough spheres: Walton's law
   with beta0 = 0.35; friction acts on walls, partitions and pistons as on grains), then, around
   the best point, beta0 = 0 (the value the paper's springless law of Eq. 3 maps to,
-  ``edmd.soft_engine.sticking_tangential_restitution``), a lower and a higher wall restitution
+  ``edmd.engines.soft.engine.sticking_tangential_restitution``), a lower and a higher wall restitution
   and a shorter and a longer TC time;
 - for each point: the one-compartment onset N_c1, the four-compartment MD diagram after 1200
   periods from the uniform start (regimes on 12 N in [400, 10000]) with its thresholds
@@ -106,7 +106,7 @@ def map_runs(points, *, quick: bool = False):
     return out
 
 
-#: Around the best point: the springless law's beta0 (about 0, ``edmd.soft_engine``), the wall
+#: Around the best point: the springless law's beta0 (about 0, ``edmd.engines.soft.engine``), the wall
 #: restitution -+, and the TC time x 0.4 and x 4 (the soft contact lasts 2.5e-5 s).
 VARIANTS = ({"tangential_restitution": 0.0}, {"wall_restitution": -0.1}, {"wall_restitution": +0.05},
             {"tc": 1e-5}, {"tc": 1e-4})

@@ -119,7 +119,7 @@ def test_elastic_box_conserves_momentum_and_energy():
 def test_grains_far_from_the_origin_of_a_periodic_box_are_folded_back():
     """Unwrapped cell coordinates are int32: a grain that travelled more than FOLD_CELLS
     cells is moved back by whole boxes, and the physics does not notice."""
-    from edmd.event_engine import FOLD_CELLS
+    from edmd.engines.event.engine import FOLD_CELLS
     box = edmd.PeriodicBox(length=0.01)
     grains = edmd.Grains(n_grains=200, restitution=1.0)
     far, ref = (edmd.Simulation(box, grains, seed=8) for _ in range(2))
@@ -187,6 +187,6 @@ def test_a_grain_resting_on_the_pushing_piston_rides_it():
 
 
 def test_more_grains_than_32_bit_numbers_is_refused_before_any_work():
-    from edmd.event_engine import EventEngine
+    from edmd.engines.event.engine import EventEngine
     with pytest.raises(ValueError, match="n_grains=2147483648 must be <= 2147483647"):
         EventEngine(edmd.PeriodicBox(length=0.02), edmd.Grains(n_grains=2**31), None, None)

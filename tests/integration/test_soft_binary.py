@@ -3,7 +3,7 @@
 Reference values: the linear spring-dashpot restitutes exactly eps in a head-on collision
 (SPEC section 3, edmd.params.SoftContact); up to the time step error the engine must do so.
 Walton's rule (edmd.physics.collide_pair) is the hard model the tangential outcome is
-compared with, through the mapping of edmd.soft_engine.sticking_tangential_restitution.
+compared with, through the mapping of edmd.engines.soft.engine.sticking_tangential_restitution.
 """
 import math
 
@@ -13,9 +13,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import edmd
-from edmd.event_engine import EventEngine
+from edmd.engines.event.engine import EventEngine
+from edmd.engines.soft.engine import (
+    SoftEngine,
+    repulsive_duration,
+    sticking_tangential_restitution,
+    tangential_stiffness_for,
+)
 from edmd.params import INERTIA_FACTOR as Q
-from edmd.soft_engine import SoftEngine, repulsive_duration, sticking_tangential_restitution, tangential_stiffness_for
 
 BOX = edmd.PeriodicBox(length=0.01, velocity_scale=0.5)     # impact speed 1 m/s
 

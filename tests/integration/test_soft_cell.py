@@ -13,7 +13,7 @@ import pytest
 
 import edmd
 from edmd import physics as ph
-from edmd.soft_engine import SoftEngine
+from edmd.engines.soft.engine import SoftEngine
 
 CELL = edmd.SpaceGrainsCell()
 

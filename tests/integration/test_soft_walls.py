@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import edmd
-from edmd.event_engine import EventEngine
-from edmd.soft_engine import SoftEngine
+from edmd.engines.event.engine import EventEngine
+from edmd.engines.soft.engine import SoftEngine
 from edmd.surfaces import piston_state
 
 CELL = edmd.SpaceGrainsCell()

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from edmd import _event_queue as q
+from edmd.engines.event import queue as q
 
 
 def keyed(n, rng, now):

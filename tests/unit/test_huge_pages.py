@@ -4,7 +4,7 @@ from collections import namedtuple
 import numpy as np
 
 import edmd
-from edmd._huge_pages import HUGE_PAGE, on_huge_pages
+from edmd.engines.event.huge_pages import HUGE_PAGE, on_huge_pages
 
 Pair = namedtuple("Pair", "a b n")
 

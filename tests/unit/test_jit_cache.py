@@ -12,16 +12,29 @@ from edmd import _jit
 EDMD = Path(_jit.__file__).resolve().parent
 
 
+def _imports(path: Path) -> set:
+    """Package-relative paths of the edmd modules that a module imports at its top level."""
+    found = set()
+    for dots, name, names in re.findall(r"^from (\.+)([\w.]*) import ([\w, ]+)", path.read_text(), re.M):
+        base = path.parent
+        for _ in range(len(dots) - 1):
+            base = base.parent
+        leaves = [name] if name else [n.split(" as ")[0].strip() for n in names.split(",")]
+        found |= {(base / (leaf.replace(".", "/") + ".py")).relative_to(EDMD).as_posix()
+                  for leaf in leaves if (base / (leaf.replace(".", "/") + ".py")).exists()}
+    return found
+
+
 def test_every_module_with_kernels_shares_the_key():
     # a module that decorates functions with the kernels' jit, or that a kernel module imports
     # (its functions and constants are compiled in), must be in the hash, or an edit of it could
     # leave its callers' machine code stale
     kernels = set(_jit.KERNEL_MODULES)
-    uses = {p.name for p in EDMD.glob("*.py") if re.search(r"^from \._jit import", p.read_text(), re.M)}
-    assert uses <= kernels, uses - kernels
+    uses = {p.relative_to(EDMD).as_posix() for p in EDMD.rglob("*.py")
+            if "_jit.py" in _imports(p)}
+    assert uses and uses <= kernels, uses - kernels
     for name in kernels:
-        imported = re.findall(r"^from \.(\w+) import|^from \. import (\w+)", (EDMD / name).read_text(), re.M)
-        assert {f"{a or b}.py" for a, b in imported} <= kernels, name
+        assert _imports(EDMD / name) <= kernels, (name, _imports(EDMD / name) - kernels)
 
 
 def test_the_key_changes_with_any_kernel_source(tmp_path, monkeypatch):
@@ -39,7 +52,7 @@ import sys
 sys.path.insert(0, sys.argv[1])
 import numpy as np
 import edmdcopy as edmd
-from edmdcopy.event_engine import EventEngine
+from edmdcopy.engines.event.engine import EventEngine
 box = edmd.PeriodicBox(length=10e-3)
 grains = edmd.Grains(n_grains=2, restitution=0.8, friction=0.0, tc=0.0)
 engine = EventEngine(box, grains, np.array([[3e-3, 5e-3, 5e-3], [6e-3, 5e-3, 5e-3]]),

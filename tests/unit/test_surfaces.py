@@ -127,7 +127,7 @@ def _all_surfaces(geom):
 def _soft_push(geom, point, t, n, depth=1e-6):
     """The soft engine's wall force on a grain at rest pushed ``depth`` [m] beyond ``point``
     along the normal n (stiffness 1 N/m, no damping, no friction): its acceleration."""
-    from edmd import _soft_kernel as sk
+    from edmd.engines.soft import kernel as sk
     params = np.zeros(sk.S_SIZE)
     params[sk.S_KN_WALL], params[sk.S_RADIUS], params[sk.S_MASS], params[sk.S_INERTIA] = \
         1.0, R, 1.0, 1.0
@@ -202,7 +202,7 @@ def test_the_start_keeps_its_distance_from_every_surface():
 def test_the_periodic_box_images_are_the_same_for_both_engines():
     """Two grains across the box's boundary: the event engine's contact time (minimum image)
     puts their centres 2R apart in the soft engine's minimum image."""
-    from edmd import _soft_kernel as sk
+    from edmd.engines.soft import kernel as sk
     box = edmd.PeriodicBox(length=0.01)
     geom = box.kernel_array()
     rng = np.random.default_rng(2)

@@ -12,7 +12,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from . import physics as ph
+from .. import physics as ph
 
 
 class Engine(ABC):

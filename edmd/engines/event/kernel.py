@@ -2,7 +2,7 @@
 
 Each grain holds two pending events: its earliest *main* event (pair, wall, edge, piston or
 re-prediction "horizon") and its next cell crossing; its key in the event calendar
-(:mod:`edmd._event_queue`, a calendar queue) is the earlier of the two. A popped pair event
+(:mod:`edmd.engines.event.queue`, a calendar queue) is the earlier of the two. A popped pair event
 whose partner has collided since the prediction (collision counters) is stale and only
 triggers a re-prediction. Cell lists (doubly linked head/next/prev arrays) cover the largest
 extent of the container, so that piston motion never moves a cell boundary; after a crossing
@@ -20,11 +20,11 @@ import numpy as np
 from numba import types
 from numba.extending import intrinsic
 
-from . import _event_queue as q
-from . import physics as ph
-from . import surfaces as sf
-from ._jit import jit, jit_inline
-from ._linked_lists import INDEX, link, unlink
+from ... import physics as ph
+from ... import surfaces as sf
+from ..._jit import jit, jit_inline
+from . import queue as q
+from .linked_lists import INDEX, link, unlink
 
 GrainArrays = namedtuple("GrainArrays", "pos vel omega t_upd t_last count pfrom")
 CellArrays = namedtuple("CellArrays", "gcell head nxt prv ncell size origin firsts")

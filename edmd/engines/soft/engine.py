@@ -1,7 +1,7 @@
 """The soft-sphere reference engine: the paper's spring-dashpot model behind the engine protocol.
 
 The same containers (:mod:`edmd.geometry`, read through their ``kernel_array``), the same piston
-motion (:func:`edmd.physics.piston_state`) and the same sampling (:meth:`edmd.Simulation.run`)
+motion (:func:`edmd.surfaces.piston_state`) and the same sampling (:meth:`edmd.Simulation.run`)
 as the event-driven engine; only the contact model differs:
 
 .. math::
@@ -43,10 +43,10 @@ import math
 
 import numpy as np
 
-from . import _soft_kernel as k
-from . import physics as ph
-from .engine import Engine
-from .params import INERTIA_FACTOR, ParameterError, SoftContact
+from ... import physics as ph
+from ...params import INERTIA_FACTOR, ParameterError, SoftContact
+from ..base import Engine
+from . import kernel as k
 
 #: Default number of time steps per (pair) contact duration.
 STEPS_PER_CONTACT = 50

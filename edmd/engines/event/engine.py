@@ -5,13 +5,13 @@ import math
 
 import numpy as np
 
-from . import _event_kernel as k
-from . import physics as ph
-from ._event_queue import new_queue
-from ._huge_pages import on_huge_pages
-from ._linked_lists import INDEX
-from .engine import LazyEngine
-from .params import ParameterError
+from ... import physics as ph
+from ...params import ParameterError
+from ..base import LazyEngine
+from . import kernel as k
+from .huge_pages import on_huge_pages
+from .linked_lists import INDEX
+from .queue import new_queue
 
 #: Cell coordinate (in cells from the origin) beyond which a grain in a periodic box is moved
 #: back by whole boxes: positions and cells are unwrapped, and cells are INDEX (int32).

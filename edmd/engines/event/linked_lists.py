@@ -3,7 +3,7 @@ b, ``nxt[g]``/``prv[g]`` link grain g to its neighbours (-1 at the ends). Used b
 lists of the scheduler and by the buckets of its event calendar."""
 import numpy as np
 
-from ._jit import jit_inline
+from ..._jit import jit_inline
 
 #: dtype of grain numbers, cell and list indices and event codes in the scheduler's arrays:
 #: 32 bits halve their memory, and at large N memory is what an event waits for.

@@ -26,9 +26,9 @@ import math
 
 import numpy as np
 
-from . import physics as ph
-from . import surfaces as sf
-from ._jit import jit
+from ... import physics as ph
+from ... import surfaces as sf
+from ..._jit import jit
 
 # indices of the float parameter array
 (S_KN, S_GAMMA, S_KN_WALL, S_GAMMA_WALL, S_KT, S_MU, S_RADIUS, S_MASS, S_INERTIA, S_SKIN,

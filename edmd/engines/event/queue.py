@@ -16,9 +16,9 @@ from collections import namedtuple
 
 import numpy as np
 
-from ._jit import jit, jit_inline
-from ._linked_lists import INDEX, link, unlink
-from .physics import INF
+from ..._jit import jit, jit_inline
+from ...physics import INF
+from .linked_lists import INDEX, link, unlink
 
 #: Arrays of the calendar: heap slots (``hkey``, ``heap``) and each grain's slot ``hpos``;
 #: ``where[g]`` = -1 (in the heap) or the list g is in (a bucket, or ``nbuckets``: overflow);

@@ -24,10 +24,10 @@ def _cache_missing(name: str) -> bool:
     file, or one stamped with other kernel sources (``edmd._jit``)."""
     try:
         if name == "event":
-            from . import _event_kernel as kernel
+            from .event import kernel
             dispatcher = kernel.advance
         elif name == "soft":
-            from . import _soft_kernel as kernel
+            from .soft import kernel
             dispatcher = kernel.advance
         else:
             return False
@@ -62,8 +62,8 @@ def prepare(engine_class, *, echo=None) -> float:
 def _tiny_run(engine_class) -> None:
     """A few rough grains in a small driven cell with partitions, advanced one period: every
     kernel path that a run needs is compiled."""
-    from .geometry import SpaceGrainsCell
-    from .params import Grains
+    from ..geometry import SpaceGrainsCell
+    from ..params import Grains
     cell = SpaceGrainsCell(width=6e-3, piston_distance=10e-3, amplitude=1e-3,
                            partition_height=4e-3)
     grains = Grains(n_grains=4, friction=0.3)
@@ -76,8 +76,8 @@ def _tiny_run(engine_class) -> None:
 
 def compile_all(*, echo=print) -> dict:
     """Compile the event and soft engines now; returns the seconds each took."""
-    from .event_engine import EventEngine
-    from .soft_engine import SoftEngine
+    from .event.engine import EventEngine
+    from .soft.engine import SoftEngine
     out = {}
     for cls in (EventEngine, SoftEngine):
         out[cls.name] = prepare(cls, echo=echo)

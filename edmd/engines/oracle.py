@@ -2,7 +2,7 @@
 
 It keeps a calendar of every predicted event in a :class:`sortedcontainers.SortedList`,
 predicts all pairs without cells and invalidates events with collision counters: a scheduler
-written independently of :mod:`edmd._event_kernel` but sharing the physics functions of
+written independently of :mod:`edmd.engines.event.kernel` but sharing the physics functions of
 :mod:`edmd.physics`, so that at small N both produce the same sequence of events.
 It is O(N) per event: meant for tens of grains.
 """
@@ -13,15 +13,15 @@ import math
 import numpy as np
 from sortedcontainers import SortedList
 
-from . import _event_kernel as k
-from . import physics as ph
-from . import surfaces as sf
-from .engine import LazyEngine
-from .event_engine import StalledRunError, _counter_dict, kernel_params
+from .. import physics as ph
+from .. import surfaces as sf
+from .base import LazyEngine
+from .event import kernel as k
+from .event.engine import StalledRunError, _counter_dict, kernel_params
 
 
 class OracleEngine(LazyEngine):
-    """Same constructor, state and ``advance`` as :class:`~edmd.event_engine.EventEngine`."""
+    """Same constructor, state and ``advance`` as :class:`~edmd.engines.event.engine.EventEngine`."""
 
     name = "oracle"
     _count_names = staticmethod(_counter_dict)

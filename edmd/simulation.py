@@ -297,20 +297,8 @@ class Simulation:
         return self._run(n_periods, duration, progress, callback, out, checkpoint_every,
                          snapshot_every, None)
 
-    def _record(self, path, rf, run, complete) -> None:
-        """Write ``run`` and, when the clock is at its last sample, the checkpoint."""
-        from .files import Checkpoint, write_run_file
-        period = getattr(self.container, "period", None)
-        rf.container, rf.run, rf.complete = self.container, run, complete
-        rf.checkpoint = None if self.time != run.times[-1] else Checkpoint(time=self.time, engine=self.engine.name,
-                                   period_index=round(self.time / period) if period else 0,
-                                   state=self.engine.state(), counters=self.engine.counters.copy(),
-                                   rng_state=self.rng.bit_generator.state)
-        write_run_file(path, rf)
-
     def _run(self, n_periods, duration, progress, callback, out, checkpoint_every,
              snapshot_every, prior) -> Run:
-        from .files import RunFile, Snapshots
         samples, t_end = self._sample_times(n_periods, duration)
         for name, every in (("checkpoint_every", checkpoint_every),
                             ("snapshot_every", snapshot_every)):
@@ -320,82 +308,20 @@ class Simulation:
                 raise ParameterError(f"{name} needs n_periods (a driven cell)")
             if every and out is None:
                 raise ParameterError(f"{name} needs a run file (out=...)")
-        K = self.container.n_compartments
-        S = len(samples)
-        P = 0 if prior is None else prior.periods_done
-        fillings = np.empty((P + S + 1, K), np.int64)
-        transitions = np.empty((P + S, K, K), np.int64)
-        energy = np.empty(P + S + 1)
-        times = np.empty(P + S + 1)
-        comp = self.compartments()
-        if prior is not None:
-            r = prior.run
-            fillings[:P + 1], transitions[:P] = r.fillings, r.transitions
-            energy[:P + 1], times[:P + 1] = r.kinetic_energy, r.times
-            prior_stats = r.stats
-        else:
-            fillings[0] = np.bincount(comp, minlength=K)
-            energy[0], times[0] = self.kinetic_energy(), self.time
-            prior_stats = {}
-        times[P + 1:] = samples
-        before = dict(self.engine.stats)
-        period = getattr(self.container, "period", None)
-        rf = prior
-        if out is not None and prior is None:
-            rf = RunFile(container=self.container, grains=self.grains, engine=self.engine.name,
-                         run=None, snapshots=Snapshots.empty(self.grains.n_grains),
-                         engine_options=self.engine_options,
-                         seed=self.seed if isinstance(self.seed, (int, np.integer)) else None,
-                         n_periods=S if n_periods is not None else 0,
-                         start_period=round(self.time / period) if period else 0,
-                         checkpoint_every=checkpoint_every, snapshot_every=snapshot_every,
-                         initial_fillings=self.initial_fillings)
-        wall0 = _time.perf_counter()
-
-        def result(rows, t_now):
-            wall = _time.perf_counter() - wall0
-            after = self.engine.stats
-            stats = {key: prior_stats.get(key, 0) + after[key] - before[key] for key in after}
-            stats["wall_time_s"] = prior_stats.get("wall_time_s", 0.0) + wall
-            stats["events_per_s"] = (stats["events"] / stats["wall_time_s"]
-                                     if stats["wall_time_s"] > 0 else float("nan"))
-            stats["simulated_time_s"] = float(t_now - times[0])
-            return Run(fillings=fillings[:rows].copy(), transitions=transitions[:rows - 1].copy(),
-                       times=times[:rows].copy(), stats=stats,
-                       kinetic_energy=energy[:rows].copy(), metadata=self.metadata())
-
-        def snapshot():
-            if snapshot_every and round(self.time / period) % snapshot_every == 0:
-                rf.snapshots.append(round(self.time / period), self.time, self.positions,
-                                    self.engine.velocities)
-
-        if out is not None and n_periods is not None:
-            if prior is None:
-                snapshot()
-                self._record(out, rf, result(P + 1, times[P]), False)
-                self._rebuild_engine()
-        if progress is None:
-            progress = sys.stderr.isatty()
-        bar = None
-        if progress and S:
-            from tqdm import tqdm
-            bar = tqdm(total=P + S, initial=P, unit="T", dynamic_ncols=True)
+        record = _Samples(self, samples, None if prior is None else prior.run)
+        recording = None
+        if out is not None:
+            recording = _Recording(self, out, prior, len(samples) if n_periods is not None else 0,
+                                   checkpoint_every, snapshot_every, every_period=n_periods is not None)
+            recording.start(record)
+        bar = _progress_bar(progress, record.rows - 1, record.first)
         for s, t in enumerate(samples):
             self.engine.advance(t)
-            new = self.compartments()
-            row = P + s + 1
-            fillings[row] = np.bincount(new, minlength=K)
-            transitions[row - 1] = transition_counts(comp, new, K)
-            energy[row] = self.kinetic_energy()
-            comp = new
-            if out is not None and n_periods is not None:
-                snapshot()
-                if s + 1 < S and checkpoint_every and round(t / period) % checkpoint_every == 0:
-                    self._record(out, rf, result(row + 1, t), False)
-                    self._rebuild_engine()
+            record.take()
+            if recording is not None:
+                recording.at_period(record, t, last=s + 1 == len(samples))
             if bar is not None:
-                ev = self.engine.stats["events"] - before["events"]
-                bar.set_postfix(events_per_s=f"{ev / max(_time.perf_counter() - wall0, 1e-9):.3g}")
+                bar.set_postfix(events_per_s=f"{record.events_per_s():.3g}")
                 bar.update()
             if callback is not None:
                 callback(self, s + 1)
@@ -403,7 +329,127 @@ class Simulation:
             self.engine.advance(t_end)
         if bar is not None:
             bar.close()
-        run = result(P + S + 1, t_end)
-        if out is not None:
-            self._record(out, rf, run, True)
+        run = record.run(t_end)
+        if recording is not None:
+            recording.save(run, complete=True)
         return run
+
+
+class _Samples:
+    """The observables sampled by one run call (after those of the recording it resumes):
+    fillings, transitions, kinetic energy at each sample time, and the call's statistics."""
+
+    def __init__(self, sim, samples, prior=None):
+        self.sim, K = sim, sim.container.n_compartments
+        P = 0 if prior is None else prior.n_samples
+        self.first, self.rows = P, P + len(samples) + 1   # rows taken so far, rows in all
+        self.fillings = np.empty((self.rows, K), np.int64)
+        self.transitions = np.empty((self.rows - 1, K, K), np.int64)
+        self.energy, self.times = np.empty(self.rows), np.empty(self.rows)
+        self.comp = sim.compartments()
+        if prior is not None:
+            self.fillings[:P + 1], self.transitions[:P] = prior.fillings, prior.transitions
+            self.energy[:P + 1], self.times[:P + 1] = prior.kinetic_energy, prior.times
+            self.prior_stats = prior.stats
+        else:
+            self.fillings[0] = np.bincount(self.comp, minlength=K)
+            self.energy[0], self.times[0] = sim.kinetic_energy(), sim.time
+            self.prior_stats = {}
+        self.times[P + 1:] = samples
+        self.taken = P + 1
+        self.before = dict(sim.engine.stats)
+        self.wall0 = _time.perf_counter()
+
+    def take(self) -> None:
+        """Sample the simulation now (it stands at the next sample time)."""
+        new, row, K = self.sim.compartments(), self.taken, self.fillings.shape[1]
+        self.fillings[row] = np.bincount(new, minlength=K)
+        self.transitions[row - 1] = transition_counts(self.comp, new, K)
+        self.energy[row] = self.sim.kinetic_energy()
+        self.comp, self.taken = new, row + 1
+
+    def events_per_s(self) -> float:
+        """Events per wall-clock second of this call so far."""
+        events = self.sim.engine.stats["events"] - self.before["events"]
+        return events / max(_time.perf_counter() - self.wall0, 1e-9)
+
+    def run(self, t_now) -> Run:
+        """The :class:`Run` of the samples taken so far, with the clock at ``t_now`` [s]."""
+        rows, prior = self.taken, self.prior_stats
+        after = self.sim.engine.stats
+        stats = {key: prior.get(key, 0) + after[key] - self.before[key] for key in after}
+        stats["wall_time_s"] = prior.get("wall_time_s", 0.0) + _time.perf_counter() - self.wall0
+        stats["events_per_s"] = (stats["events"] / stats["wall_time_s"]
+                                 if stats["wall_time_s"] > 0 else float("nan"))
+        stats["simulated_time_s"] = float(t_now - self.times[0])
+        return Run(fillings=self.fillings[:rows].copy(),
+                   transitions=self.transitions[:rows - 1].copy(), times=self.times[:rows].copy(),
+                   stats=stats, kinetic_energy=self.energy[:rows].copy(),
+                   metadata=self.sim.metadata())
+
+
+class _Recording:
+    """The run file of one run call: written at the start, at every checkpoint (after which the
+    engine is rebuilt from the state written, so that a resumed run repeats this one exactly)
+    and at the end, with snapshots every ``snapshot_every`` periods."""
+
+    def __init__(self, sim, path, prior, n_periods, checkpoint_every, snapshot_every,
+                 every_period):
+        from .files import RunFile, Snapshots
+        self.sim, self.path, self.resumed = sim, path, prior is not None
+        self.every_period = every_period           # a cell run by periods: files along the way
+        self.period = getattr(sim.container, "period", None)
+        self.checkpoint_every, self.snapshot_every = checkpoint_every, snapshot_every
+        self.rf = prior if prior is not None else RunFile(
+            container=sim.container, grains=sim.grains, engine=sim.engine.name, run=None,
+            snapshots=Snapshots.empty(sim.grains.n_grains), engine_options=sim.engine_options,
+            seed=sim.seed if isinstance(sim.seed, (int, np.integer)) else None,
+            n_periods=n_periods, start_period=round(sim.time / self.period) if self.period else 0,
+            checkpoint_every=checkpoint_every, snapshot_every=snapshot_every,
+            initial_fillings=sim.initial_fillings)
+
+    def _period_index(self) -> int:
+        return round(self.sim.time / self.period)
+
+    def _snapshot(self) -> None:
+        if self.snapshot_every and self._period_index() % self.snapshot_every == 0:
+            self.rf.snapshots.append(self._period_index(), self.sim.time, self.sim.positions,
+                                     self.sim.engine.velocities)
+
+    def start(self, samples: _Samples) -> None:
+        """The file at the start of a new recording (a resumed one has it already)."""
+        if self.every_period and not self.resumed:
+            self._snapshot()
+            self.save(samples.run(samples.times[samples.first]), complete=False)
+            self.sim._rebuild_engine()
+
+    def at_period(self, samples: _Samples, t, last: bool) -> None:
+        """After each sample: a snapshot and, when due and not the last, a checkpoint."""
+        if not self.every_period:
+            return
+        self._snapshot()
+        if not last and self.checkpoint_every and \
+                round(t / self.period) % self.checkpoint_every == 0:
+            self.save(samples.run(t), complete=False)
+            self.sim._rebuild_engine()
+
+    def save(self, run: Run, complete: bool) -> None:
+        """Write ``run`` and, when the clock is at its last sample, the checkpoint."""
+        from .files import Checkpoint, write_run_file
+        sim, rf = self.sim, self.rf
+        rf.container, rf.run, rf.complete = sim.container, run, complete
+        rf.checkpoint = None if sim.time != run.times[-1] else Checkpoint(
+            time=sim.time, engine=sim.engine.name,
+            period_index=self._period_index() if self.period else 0, state=sim.engine.state(),
+            counters=sim.engine.counters.copy(), rng_state=sim.rng.bit_generator.state)
+        write_run_file(self.path, rf)
+
+
+def _progress_bar(progress, total, initial):
+    """A tqdm bar over the periods (``progress=None``: when standard error is a terminal)."""
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress or total <= initial:
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, initial=initial, unit="T", dynamic_ncols=True)

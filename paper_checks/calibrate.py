@@ -44,6 +44,7 @@ import numpy as np
 
 from ._common import ONE_COMPARTMENT, PAPER_CELL, Context, final_shares, fit_flux, grains_text, pair_kind, regime
 from ._map_runs import MapRun, compute, load_record
+from .diagonal import MODEL_REALISATIONS, diagonal_markdown, diagonal_summary
 
 EPS_GRID = (0.8, 0.85, 0.9, 0.95)
 MU_GRID = (0.0, 0.1, 0.2, 0.3, 0.5)
@@ -242,6 +243,9 @@ def summarise_point(point, records: dict, onset_fn) -> dict:
         out["flux_error"] = f"{type(exc).__name__}: {exc}"
     if "flux" in out:
         out["two_trap_states_4200"] = two_trap_stability(out)
+        if at:
+            out["diagonal"] = diagonal_summary(out, [c["fillings"] for c in at], PAIR_N,
+                                               len(at[0]["fillings"]) - 1)
     # run time: a cell run's wall time summed over its resumes, an onset run's CPU time
     out["cpu_s"] = float(sum(c["stats"].get("wall_time_s", 0.0) for c in cells)
                          + sum(rec["stats"].get("cpu_s", 0.0) for rec in onsets.values()))
@@ -430,6 +434,8 @@ def run(ctx: Context) -> list:
     pairs = pooled_pairs(summaries)
     (ctx.out / "calibrate_table.md").write_text(
         "# calibration map\n\n" + table_markdown(summaries) + "\n\n" + pairs_markdown(pairs)
+        + "\n\n## where the second trap forms: MD against the reduced model\n\n"
+        + diagonal_markdown(summaries)
         + "\n\n## one-compartment onset runs\n\n" + onset_table_markdown(summaries) + "\n")
     (ctx.out / "calibrate_summary.json").write_text(json.dumps(summaries, indent=1, default=_json))
     ctx.save(plot_map(summaries), "calibrate")
@@ -460,6 +466,7 @@ def run(ctx: Context) -> list:
                       tuple(pairs["counts"].get(k, 0) for k in ("diagonal", "side-x", "side-y")),
                       "mostly diagonal", "info (binomial tests in the note)", "INFO",
                       note=pairs_markdown(pairs)))
+    rows.append(_diagonal_row(summaries))
     cells_ok = all(np.all(rec["fillings"].sum(axis=1) == r.n_grains)
                    for r in runs if r.kind == "cell"
                    for rec in [load_record(ctx.run_dir("calibrate"), r)] if rec is not None)
@@ -468,6 +475,29 @@ def run(ctx: Context) -> list:
     if ctx.quick:
         rows += _quick_rows(summaries)
     return rows
+
+
+def _diagonal_row(summaries):
+    """Pooled over the rough points: the model's pair kinds and the one-trap phase."""
+    from ._common import Check
+    rough = [s["diagonal"] for s in summaries if s["point"]["friction"] > 0 and s.get("diagonal")]
+    model = Counter()
+    for d in rough:
+        model.update(d["model_finals"])
+    pairs = sum(model[k] for k in ("diagonal", "side-x", "side-y"))
+
+    def mean(which, key):
+        w = [(d[which]["periods"], d[which][key]) for d in rough if key in d[which]]
+        return sum(n * v for n, v in w) / max(sum(n for n, _ in w), 1) if w else math.nan
+    note = (f"model (iterative, binomial, the points' F and C, {MODEL_REALISATIONS} realisations "
+            f"per point): {model['diagonal']} diagonal of {pairs} two-trap finals; one-trap phase, "
+            f"mean filling of the trap's diagonal / side compartments: MD "
+            f"{mean('md_one_trap', 'diagonal_of_trap'):.0f} / {mean('md_one_trap', 'side_of_trap'):.0f}, "
+            f"model {mean('model_one_trap', 'diagonal_of_trap'):.0f} / "
+            f"{mean('model_one_trap', 'side_of_trap'):.0f} ({len(rough)} rough points)")
+    return Check("calibrate", "model's two-trap pairs at N = 4200 from the uniform start (diagonal share)",
+                 model["diagonal"] / pairs if pairs else math.nan, "mostly diagonal (paper)",
+                 "info (against MD's pooled pairs)", "INFO", note=note)
 
 
 def _quick_rows(summaries) -> list:

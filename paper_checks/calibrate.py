@@ -478,7 +478,7 @@ def run(ctx: Context) -> list:
 
 
 def _diagonal_row(summaries):
-    """Pooled over the rough points: the model's pair kinds and the one-trap phase."""
+    """Pooled over the rough points: the model's pair kinds and the emptied stage."""
     from ._common import Check
     rough = [s["diagonal"] for s in summaries if s["point"]["friction"] > 0 and s.get("diagonal")]
     model = Counter()
@@ -490,11 +490,12 @@ def _diagonal_row(summaries):
         w = [(d[which]["periods"], d[which][key]) for d in rough if key in d[which]]
         return sum(n * v for n, v in w) / max(sum(n for n, _ in w), 1) if w else math.nan
     note = (f"model (iterative, binomial, the points' F and C, {MODEL_REALISATIONS} realisations "
-            f"per point): {model['diagonal']} diagonal of {pairs} two-trap finals; one-trap phase, "
-            f"mean filling of the trap's diagonal / side compartments: MD "
-            f"{mean('md_one_trap', 'diagonal_of_trap'):.0f} / {mean('md_one_trap', 'side_of_trap'):.0f}, "
-            f"model {mean('model_one_trap', 'diagonal_of_trap'):.0f} / "
-            f"{mean('model_one_trap', 'side_of_trap'):.0f} ({len(rough)} rough points)")
+            f"per point): {model['diagonal']} diagonal of {pairs} two-trap finals; emptied stage, "
+            f"mean filling of the emptied compartment's diagonal / side neighbours: MD "
+            f"{mean('md_emptied', 'diagonal_of_emptied'):.0f} / "
+            f"{mean('md_emptied', 'side_of_emptied'):.0f}, model "
+            f"{mean('model_emptied', 'diagonal_of_emptied'):.0f} / "
+            f"{mean('model_emptied', 'side_of_emptied'):.0f} ({len(rough)} rough points)")
     return Check("calibrate", "model's two-trap pairs at N = 4200 from the uniform start (diagonal share)",
                  model["diagonal"] / pairs if pairs else math.nan, "mostly diagonal (paper)",
                  "info (against MD's pooled pairs)", "INFO", note=note)

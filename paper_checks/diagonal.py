@@ -6,10 +6,12 @@ c_diagonal is small. Two measurements settle it for a grain point:
 - the iterative model (``reduced.iterate``, binomial outflows) from the uniform start at
   N = 4200 for 1200 periods with the point's fitted F and measured C: the kinds of its
   two-trap finals, as the MD runs are counted;
-- the *one-trap phase* (periods where one compartment holds more than 45 % of the grains and
-  no other more than 25 %), in MD and in the model: the mean filling of the trap's diagonal
-  compartment and of its two side compartments. The compartment that fills up there is the one
-  that becomes the second trap.
+- the *emptied stage* on the way there (periods where one compartment holds less than 8 % of
+  the grains and each other one more than 18 %: three clusters and an emptied compartment,
+  which is how both MD and the model leave the uniform start at N = 4200), in MD and in the
+  model: the mean filling of the emptied compartment's diagonal and of its two side
+  neighbours. The less filled of them drains next: a side neighbour leaves a side pair, the
+  diagonal leaves a diagonal pair.
 """
 from __future__ import annotations
 
@@ -19,34 +21,34 @@ import numpy as np
 
 from ._common import pair_kind, regime
 
-#: One-trap phase: the largest share above this, the second largest below ONE_TRAP_SECOND.
-ONE_TRAP_FIRST, ONE_TRAP_SECOND = 0.45, 0.25
+#: Emptied stage: one compartment below EMPTIED, each other above CLUSTERED (shares).
+EMPTIED, CLUSTERED = 0.08, 0.18
 #: Realisations of the iterative model per point.
 MODEL_REALISATIONS = 400
 
 
-def one_trap_phase(fillings_list) -> dict:
-    """Mean fillings [grains] of the trap's diagonal and side compartments over the one-trap
-    periods of every (T+1, 4) fillings array of ``fillings_list`` (2 x 2 cell: compartment
-    ``ix + 2 iy``, so c and 3 - c are diagonal), with errors from the spread over the arrays
-    that have such periods."""
+def emptied_stage(fillings_list) -> dict:
+    """Mean fillings [grains] of the emptied compartment's diagonal and side neighbours over the
+    emptied-stage periods of every (T+1, 4) fillings array of ``fillings_list`` (2 x 2 cell:
+    compartment ``ix + 2 iy``, so c and 3 - c are diagonal, c and c ^ 1, c ^ 2 side
+    neighbours), with errors from the spread over the arrays that have such periods."""
     per_run = []
     for f in fillings_list:
         f = np.asarray(f, dtype=float)
         shares = f / f[0].sum()
-        order = np.argsort(shares, axis=1)[:, ::-1]
-        rows = np.nonzero((shares[np.arange(len(f)), order[:, 0]] > ONE_TRAP_FIRST)
-                          & (shares[np.arange(len(f)), order[:, 1]] < ONE_TRAP_SECOND))[0]
+        empty = np.argmin(shares, axis=1)
+        others = np.sort(shares, axis=1)[:, 1]
+        rows = np.nonzero((shares[np.arange(len(f)), empty] < EMPTIED) & (others > CLUSTERED))[0]
         if len(rows) == 0:
             continue
-        trap = order[rows, 0]
-        diagonal = f[rows, 3 - trap]
-        side = np.concatenate([f[rows, trap ^ 1], f[rows, trap ^ 2]])
+        e = empty[rows]
+        diagonal = f[rows, 3 - e]
+        side = np.concatenate([f[rows, e ^ 1], f[rows, e ^ 2]])
         per_run.append((len(rows), diagonal.mean(), side.mean()))
     out = {"periods": int(sum(p[0] for p in per_run)), "runs": len(per_run)}
     if per_run:
         w = np.array([p[0] for p in per_run], float)
-        for i, key in ((1, "diagonal_of_trap"), (2, "side_of_trap")):
+        for i, key in ((1, "diagonal_of_emptied"), (2, "side_of_emptied")):
             values = np.array([p[i] for p in per_run])
             out[key] = float(np.average(values, weights=w))
             out[key + "_err"] = (float(values.std(ddof=1) / math.sqrt(len(values)))
@@ -75,24 +77,24 @@ def final_kinds(fillings) -> dict:
 
 
 def diagonal_summary(summary: dict, md_fillings, n_total: int, n_periods: int) -> dict:
-    """The point's MD one-trap phase, and the model's finals and one-trap phase."""
+    """The point's MD emptied stage, and the model's finals and emptied stage."""
     import reduced
     model = model_runs(reduced.PaperFlux(**summary["flux"]), summary["c_side"], n_total,
                        n_periods)
-    return {"md_one_trap": one_trap_phase(md_fillings), "model_finals": final_kinds(model),
-            "model_one_trap": one_trap_phase(model)}
+    return {"md_emptied": emptied_stage(md_fillings), "model_finals": final_kinds(model),
+            "model_emptied": emptied_stage(model)}
 
 
 def diagonal_markdown(summaries) -> str:
     """Per point: pair kinds at N = 4200 in MD and in the model, and the one-trap phase."""
     def phase(p):
-        if not p or "diagonal_of_trap" not in p:
+        if not p or "diagonal_of_emptied" not in p:
             return "-"
-        return f"{p['diagonal_of_trap']:.0f} / {p['side_of_trap']:.0f} ({p['periods']} periods)"
+        return f"{p['diagonal_of_emptied']:.0f} / {p['side_of_emptied']:.0f} ({p['periods']} periods)"
 
     lines = ["| point | MD two-trap finals (diag/side-x/side-y) | model finals of "
-             f"{MODEL_REALISATIONS} (diag/side-x/side-y/other) | one-trap phase, mean filling of "
-             "the trap's diagonal / side compartments: MD | the same: model |",
+             f"{MODEL_REALISATIONS} (diag/side-x/side-y/other) | emptied stage, mean filling of "
+             "the emptied compartment's diagonal / side neighbours: MD | the same: model |",
              "|---|---|---|---|---|"]
     from .calibrate import point_label
     for s in summaries:
@@ -104,6 +106,6 @@ def diagonal_markdown(summaries) -> str:
         other = sum(v for k, v in m.items() if k not in ("diagonal", "side-x", "side-y"))
         lines.append(f"| {point_label(s['point'])} | {md.get('diagonal', 0)}/{md.get('side-x', 0)}/"
                      f"{md.get('side-y', 0)} | {m.get('diagonal', 0)}/{m.get('side-x', 0)}/"
-                     f"{m.get('side-y', 0)}/{other} | {phase(d['md_one_trap'])} | "
-                     f"{phase(d['model_one_trap'])} |")
+                     f"{m.get('side-y', 0)}/{other} | {phase(d['md_emptied'])} | "
+                     f"{phase(d['model_emptied'])} |")
     return "\n".join(lines)

@@ -125,16 +125,16 @@ def test_refinement_around_the_best_point():
     assert sum(r.stage == 6 for r in runs) == 2 * len(calibrate.PAIR_SEEDS)
 
 
-def test_one_trap_phase_and_final_kinds_on_made_up_fillings():
-    """A trap in compartment 0 with its diagonal (3) nearly empty for 3 periods, then a side pair
-    (0 and 1); and a diagonal pair: the phase's means and the finals' kinds, exactly."""
-    from paper_checks.diagonal import final_kinds, one_trap_phase
+def test_emptied_stage_and_final_kinds_on_made_up_fillings():
+    """Compartment 2 emptied with its diagonal (1) the fullest for 3 periods, then its side
+    neighbour 3 drained too (a side pair 0, 1); and a diagonal pair: exact means and kinds."""
+    from paper_checks.diagonal import emptied_stage, final_kinds
     gas = [1000, 1000, 1000, 1000]
-    trap = [2000, 900, 900, 200]          # shares 0.5 / 0.225 / 0.225 / 0.05: one trap at 0
-    side_pair = [1900, 1900, 100, 100]
-    a = np.array([gas, trap, trap, trap, side_pair])
+    emptied = [1300, 1500, 100, 1300]     # 2 emptied (< 8 %); 1 = 3 - 2 its diagonal
+    side_pair = [1900, 1900, 200, 200]
+    a = np.array([gas, emptied, emptied, emptied, side_pair])
     b = np.array([gas, [1950, 50, 50, 1950]])
-    phase = one_trap_phase([a, b])
-    assert phase["periods"] == 3 and phase["runs"] == 1
-    assert phase["diagonal_of_trap"] == 200 and phase["side_of_trap"] == 900
+    stage = emptied_stage([a, b])
+    assert stage["periods"] == 3 and stage["runs"] == 1
+    assert stage["diagonal_of_emptied"] == 1500 and stage["side_of_emptied"] == 1300
     assert final_kinds([a, b]) == {"side-x": 1, "diagonal": 1}

@@ -42,9 +42,9 @@ def _accept_non_overlapping(cand, n_wanted, sigma, lo, cell, ncell, periodic, bo
                         dy = cand[k, 1] - cand[c, 1]
                         dz = cand[k, 2] - cand[c, 2]
                         if periodic:
-                            dx -= box * np.rint(dx / box)
-                            dy -= box * np.rint(dy / box)
-                            dz -= box * np.rint(dz / box)
+                            dx = ph.min_image(dx, box, 1.0 / box)
+                            dy = ph.min_image(dy, box, 1.0 / box)
+                            dz = ph.min_image(dz, box, 1.0 / box)
                         if dx * dx + dy * dy + dz * dz < s2:
                             ok = False
                         k = nxt[k]

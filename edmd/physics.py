@@ -87,6 +87,13 @@ def _nearest_image(u):
 
 
 @jit_inline
+def min_image(dx, box, inv_box):
+    """Separation dx [m] taken to its nearest periodic image in a box of edge ``box`` [m]
+    (``inv_box`` = 1 / box): the one minimum image of every engine and of the start."""
+    return dx - box * _nearest_image(dx * inv_box)
+
+
+@jit_inline
 def pair_normal(pos, i, j, geom):
     """Unit vector from grain i to grain j (grains at a common time), minimum image in a box."""
     dx = pos[j, 0] - pos[i, 0]
@@ -94,9 +101,9 @@ def pair_normal(pos, i, j, geom):
     dz = pos[j, 2] - pos[i, 2]
     if geom[G_KIND] == KIND_BOX:
         box, inv = geom[G_LX], geom[G_INV_LX]
-        dx -= box * _nearest_image(dx * inv)
-        dy -= box * _nearest_image(dy * inv)
-        dz -= box * _nearest_image(dz * inv)
+        dx = min_image(dx, box, inv)
+        dy = min_image(dy, box, inv)
+        dz = min_image(dz, box, inv)
     r = math.sqrt(dx * dx + dy * dy + dz * dz)
     return dx / r, dy / r, dz / r
 

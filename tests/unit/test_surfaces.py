@@ -219,6 +219,6 @@ def test_the_periodic_box_images_are_the_same_for_both_engines():
             continue
         hits += 1
         p = pos + vel * t
-        d = [sk._min_image(p[1, a] - p[0, a], box.length, True) for a in range(3)]
+        d = [sk._min_image(p[1, a] - p[0, a], box.length, True) for a in range(3)]   # via ph.min_image
         assert np.linalg.norm(d) == pytest.approx(2 * R, rel=1e-9)
     assert hits > 200

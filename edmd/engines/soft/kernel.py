@@ -28,7 +28,7 @@ import numpy as np
 
 from ... import physics as ph
 from ... import surfaces as sf
-from ..._jit import jit
+from ..._jit import jit, jit_inline
 
 # indices of the float parameter array
 (S_KN, S_GAMMA, S_KN_WALL, S_GAMMA_WALL, S_KT, S_MU, S_RADIUS, S_MASS, S_INERTIA, S_SKIN,
@@ -52,10 +52,11 @@ def _cell_coord(x, lo, size, n, periodic):
     return c
 
 
-@jit
+@jit_inline
 def _min_image(dx, box, periodic):
+    """:func:`edmd.physics.min_image` in a periodic box, dx itself otherwise."""
     if periodic:
-        return dx - box * np.rint(dx / box)
+        return ph.min_image(dx, box, 1.0 / box)
     return dx
 
 

@@ -19,10 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-#: The paper's cell (SI), as edmd.Simulation.from_parameters names it (geometry only: the
-#: grains are the context's, ``edmd.Grains.paper`` unless overridden).
-PAPER_CELL = {"width": 30e-3, "piston_distance": 50e-3, "amplitude": 5e-3, "frequency": 10.0,
-              "partition_height": 30e-3, "compartments": (2, 2)}
+from edmd import SpaceGrainsCell
+
+#: The paper's cell (SI; the defaults of edmd.SpaceGrainsCell), as
+#: edmd.Simulation.from_parameters names it (geometry only: the grains are the context's,
+#: ``edmd.Grains.paper`` unless overridden).
+PAPER_CELL = {name: getattr(SpaceGrainsCell(), name) for name in
+              ("width", "piston_distance", "amplitude", "frequency", "partition_height", "compartments")}
 #: One compartment of the criterion (SPEC section 4): Lambda = 15 mm, L = 25 mm, A = 5 mm, 10 Hz.
 ONE_COMPARTMENT = {"width": 15e-3, "piston_distance": 25e-3, "amplitude": 5e-3, "frequency": 10.0,
                    "partition_height": 0.0, "compartments": (1, 1)}

@@ -65,3 +65,5 @@ jit = nb.njit(cache=True, error_model="numpy")
 #: Small hot functions are inlined at numba-IR level, so that the reference counting of the
 #: arrays they take is pruned inside the caller instead of paid at every call.
 jit_inline = nb.njit(cache=True, error_model="numpy", inline="always")
+#: The soft engine's force loop, parallel over its chunks and grains (``numba.prange``).
+jit_parallel = nb.njit(cache=True, error_model="numpy", parallel=True)

@@ -229,3 +229,26 @@ def test_driven_cell_with_friction():
     for key in ("T", "piston", "flux"):
         assert abs(z[key]) < 3.5, key
     assert chi2 < 3 * (len(Z_BINS) - 1)
+
+
+def test_threads_change_only_the_order_of_the_sums():
+    """A dense soft gas (packing 0.25, several contacts per grain) advanced on 1 and 2 threads:
+    the same contacts, the same state to 1e-9 (the pair list is cut in two chunks summed in
+    another order), one thread repeatable to the last bit, and the thread count recorded."""
+    import numba
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("this machine gives numba one thread: nothing to compare")
+    grains = edmd.Grains(n_grains=500, restitution=0.8, friction=0.3)
+    box = edmd.PeriodicBox(length=(500 * grains.volume / 0.25) ** (1 / 3))
+    runs = {}
+    for key, threads in (("one", 1), ("two", 2), ("one again", 1)):
+        sim = edmd.Simulation(box, grains, seed=3, engine="soft", engine_options={"threads": threads})
+        run = sim.run(duration=1e-3, progress=False)
+        runs[key] = (np.concatenate([sim.positions, sim.velocities, sim.angular_velocities]),
+                     run.stats["collisions"], run.metadata["soft.threads"])
+    assert runs["one"][1] > 500 and runs["one"][1] == runs["two"][1]
+    np.testing.assert_allclose(runs["two"][0], runs["one"][0], rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(runs["one again"][0], runs["one"][0])
+    assert (runs["one"][2], runs["two"][2]) == (1, 2)
+    with pytest.raises(edmd.params.ParameterError, match="threads=0 must be an integer in"):
+        edmd.Simulation(box, grains, seed=3, engine="soft", engine_options={"threads": 0})

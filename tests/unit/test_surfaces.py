@@ -125,20 +125,20 @@ def _all_surfaces(geom):
 
 
 def _soft_push(geom, point, t, n, depth=1e-6):
-    """The soft engine's wall force on a grain at rest pushed ``depth`` [m] beyond ``point``
-    along the normal n (stiffness 1 N/m, no damping, no friction): its acceleration."""
+    """The soft engine's wall force on a grain pushed ``depth`` [m] beyond ``point`` along the
+    normal n (stiffness 1 N/m, no damping, no friction; the pistons' motion does not enter):
+    its acceleration."""
     from edmd.engines.soft import kernel as sk
     params = np.zeros(sk.S_SIZE)
     params[sk.S_KN_WALL], params[sk.S_RADIUS], params[sk.S_MASS], params[sk.S_INERTIA] = \
         1.0, R, 1.0, 1.0
-    zb, vb = sf.piston_state(t, 0, geom)
-    zt, vt = sf.piston_state(t, 1, geom)
     pos = (np.asarray(point) + depth * np.asarray(n))[None, :]
     acc, alpha = np.zeros((1, 3)), np.zeros((1, 3))
     vel = np.array([[0.0, 0.0, 0.0]])
-    pistons = np.array([zb, 0.0, zt, 0.0, zb, zt])   # pistons' velocity left out: no damping
-    sk.wall_forces(pistons, pos, pos.copy(), vel, np.zeros((1, 3)), acc, alpha, geom, params,
-                   np.zeros(sk.SC_SIZE, np.int64), False)
+    no_pairs = np.zeros(0, np.int64)
+    sk.forces(t, t, pos, pos.copy(), vel, np.zeros((1, 3)), acc, alpha, geom, params, False,
+              no_pairs, no_pairs, 0, np.zeros(sk.SC_SIZE, np.int64), False, np.zeros((1, 1, 3)),
+              np.zeros((1, 1, 3)))
     return acc[0]
 
 

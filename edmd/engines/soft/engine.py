@@ -39,8 +39,10 @@ Decisions (the paper leaves them open):
 """
 from __future__ import annotations
 
+import contextlib
 import math
 
+import numba
 import numpy as np
 
 from ... import physics as ph
@@ -146,6 +148,10 @@ class SoftEngine(Engine):
     impact_speed : float or None [m/s]
         Impact speed at which the overlap is R/100 (default: the container's, twice the
         piston speed); k_n scales as its square (a stiffness-convergence knob).
+    threads : int or None
+        Threads of the force loop (default: all of numba's, one per core). The pair list is
+        cut into this many chunks, so a run depends on ``threads`` only to floating-point
+        order, and with one thread it is the serial loop's to the last bit.
 
     Examples
     --------
@@ -165,8 +171,17 @@ class SoftEngine(Engine):
     def __init__(self, container, grains, positions, velocities, angular_velocities=None,
                  time=0.0, dt=None, steps_per_contact=STEPS_PER_CONTACT,
                  tangential_stiffness=None, skin=None, accelerations=None,
-                 angular_accelerations=None, impact_speed=None):
+                 angular_accelerations=None, impact_speed=None, threads=None):
         n = grains.n_grains
+        most = numba.config.NUMBA_NUM_THREADS
+        if threads is None:
+            threads = most
+        if not (isinstance(threads, (int, np.integer)) and 1 <= threads <= most):
+            raise ParameterError(f"threads={threads!r} must be an integer in [1, {most}] "
+                                 "(numba's threads on this machine)")
+        self.threads = int(threads)
+        self._buf_acc = np.zeros((self.threads, n, 3))
+        self._buf_alpha = np.zeros((self.threads, n, 3))
         self.container, self.grains = container, grains
         self.geom = container.kernel_array()
         v = container.impact_speed if impact_speed is None else float(impact_speed)
@@ -226,9 +241,11 @@ class SoftEngine(Engine):
         self._pos_build = self.pos.copy()
         self._n_pairs = np.array([-1], np.int64)
         self._build()
-        k.forces(self.time, self.time, self.pos, self.pos, self.vel, self.omega, self.acc,
-                 self.alpha, self.geom, self.params, self.periodic, self._pair_i, self._pair_j,
-                 int(self._n_pairs[0]), self.counters, False)
+        with self._threads():
+            k.forces(self.time, self.time, self.pos, self.pos, self.vel, self.omega, self.acc,
+                     self.alpha, self.geom, self.params, self.periodic, self._pair_i,
+                     self._pair_j, int(self._n_pairs[0]), self.counters, False, self._buf_acc,
+                     self._buf_alpha)
         if accelerations is not None:
             self.acc[:] = np.asarray(accelerations, dtype=np.float64).reshape(n, 3)
         if angular_accelerations is not None:
@@ -320,7 +337,7 @@ class SoftEngine(Engine):
                 "soft.contact_duration": self.contact_duration,
                 "soft.wall_contact_duration": self.wall_contact_duration,
                 "soft.time_step": self.time_step, "soft.skin": float(self.params[k.S_SKIN]),
-                "soft.beta0_pair": b_pair, "soft.beta0_wall": b_wall}
+                "soft.beta0_pair": b_pair, "soft.beta0_wall": b_wall, "soft.threads": self.threads}
 
     # -- running ------------------------------------------------------------------------------
     def advance(self, t_end: float) -> None:
@@ -333,17 +350,28 @@ class SoftEngine(Engine):
         n_steps = max(1, math.ceil(span / self._dt * (1 - 1e-12)))
         h = span / n_steps
         s = 0
-        while s < n_steps:
-            status, s = k.advance(self.time, h, s, n_steps, self.pos, self.vel, self.omega,
-                                  self.acc, self.alpha, self._acc_new, self._alpha_new,
-                                  self._pos_old, self._vpred, self._wpred, self._pos_build,
-                                  self.geom, self.params, self.ncell, self.cell_size,
-                                  self.origin, self.periodic, self._head, self._nxt,
-                                  self._gcell, self._pair_i, self._pair_j, self._n_pairs,
-                                  self.counters)
-            if status == k.STATUS_OVERFLOW:
-                self._grow()
+        with self._threads():
+            while s < n_steps:
+                status, s = k.advance(self.time, h, s, n_steps, self.pos, self.vel, self.omega,
+                                      self.acc, self.alpha, self._acc_new, self._alpha_new,
+                                      self._pos_old, self._vpred, self._wpred, self._pos_build,
+                                      self.geom, self.params, self.ncell, self.cell_size,
+                                      self.origin, self.periodic, self._head, self._nxt,
+                                      self._gcell, self._pair_i, self._pair_j, self._n_pairs,
+                                      self.counters, self._buf_acc, self._buf_alpha)
+                if status == k.STATUS_OVERFLOW:
+                    self._grow()
         self.time = float(t_end)
+
+    @contextlib.contextmanager
+    def _threads(self):
+        """numba's thread count set to :attr:`threads` for the kernels, then restored."""
+        before = numba.get_num_threads()
+        numba.set_num_threads(self.threads)
+        try:
+            yield
+        finally:
+            numba.set_num_threads(before)
 
     @property
     def neighbour_rebuilds(self) -> int:

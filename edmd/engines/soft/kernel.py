@@ -25,10 +25,11 @@ Kernels take arrays and scalars only and write into preallocated outputs.
 import math
 
 import numpy as np
+from numba import prange
 
 from ... import physics as ph
 from ... import surfaces as sf
-from ..._jit import jit, jit_inline
+from ..._jit import jit, jit_inline, jit_parallel
 
 # indices of the float parameter array
 (S_KN, S_GAMMA, S_KN_WALL, S_GAMMA_WALL, S_KT, S_MU, S_RADIUS, S_MASS, S_INERTIA, S_SKIN,
@@ -176,169 +177,211 @@ def _wall_force(nx, ny, nz, overlap, ux, uy, uz, wx, wy, wz, kn, gam, kt, mu, ra
     return fx, fy, fz, qx, qy, qz
 
 
-@jit
-def wall_forces(pistons, pos, pos_old, vel, omega, acc, alpha, geom, params, counters, count):
-    """Add the forces of the side walls, the partitions (faces and end edges) and the pistons.
+@jit_inline
+def _wall_force_on(i, pistons, pos, pos_old, vel, omega, geom, params, count):
+    """Force and torque [N, N m] of the side walls, the partitions (faces and end edges) and
+    the pistons on grain i, and the contacts that began this step (walls, edges, pistons).
 
     ``pistons`` holds (z, v_z) of the bottom and top pistons at the force time and their
     positions at the previous step's time: (z0, v0, z1, v1, z0_old, z1_old). Overlaps and
     normals are those of :func:`edmd.surfaces.surface_distance`.
     """
-    n = pos.shape[0]
     radius = params[S_RADIUS]
     kn, gam = params[S_KN_WALL], params[S_GAMMA_WALL]
     kt, mu = params[S_KT], params[S_MU]
-    m, inertia = params[S_MASS], params[S_INERTIA]
     rot = mu > 0.0
     lx, ly = geom[ph.G_LX], geom[ph.G_LY]
-    half_h = geom[ph.G_HALF_H]
     kx, ky = int(geom[ph.G_KX]), int(geom[ph.G_KY])
     nxp, nyp = sf.plane_counts(geom)
     sx, sy = lx / kx, ly / ky
-    parts = half_h >= 0.0
+    parts = geom[ph.G_HALF_H] >= 0.0
     zb, zt, zb_old, zt_old = pistons[0], pistons[2], pistons[4], pistons[5]
-    for i in range(n):
-        x, y, z = pos[i, 0], pos[i, 1], pos[i, 2]
-        # fast exit: most grains touch nothing
-        jx = int(math.floor(x / sx + 0.5))
-        jy = int(math.floor(y / sy + 0.5))
-        near_x = parts and 0 < jx < kx and abs(x - jx * sx) < radius
-        near_y = parts and 0 < jy < ky and abs(y - jy * sy) < radius
-        if not (near_x or near_y or x < radius or lx - x < radius or y < radius
-                or ly - y < radius or z - zb < radius or zt - z < radius):
-            continue
-        vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
-        wx, wy, wz = omega[i, 0], omega[i, 1], omega[i, 2]
-        fx = fy = fz = qx = qy = qz = 0.0
-        # up to 8 surfaces: 4 side walls, the nearest partition along x and y, 2 pistons
-        for f in range(8):
-            kind, code, counter, wall_vz = ph.EV_WALL, -1, SC_WALL, 0.0
-            if f < 4:
-                code = (0, nxp, kx + 1, kx + 1 + nyp)[f]
-            elif f == 4:
-                if not near_x:
-                    continue
-                code = jx
-            elif f == 5:
-                if not near_y:
-                    continue
-                code = kx + 1 + jy
-            else:
-                kind, code, counter = ph.EV_PISTON, f - 6, SC_PISTON
-                wall_vz = pistons[1] if code == 0 else pistons[3]
-            d, nx, ny, nz = sf.surface_distance(kind, code, x, y, z, geom, zb, zt)
-            overlap = radius - d
-            if overlap <= 0.0 or (nx == 0.0 and ny == 0.0 and nz == 0.0):
-                continue                     # apart, or the centre on a partition: no normal
-            if f == 4 or f == 5:
-                if nz != 0.0:
-                    counter = SC_EDGE
-            ax, ay, az, bx, by, bz = _wall_force(nx, ny, nz, overlap, vx, vy, vz - wall_vz,
-                                                 wx, wy, wz, kn, gam, kt, mu, radius, rot)
-            fx += ax
-            fy += ay
-            fz += az
-            qx += bx
-            qy += by
-            qz += bz
-            if count:   # a contact that started this step
-                d_old = sf.surface_distance(kind, code, pos_old[i, 0], pos_old[i, 1],
-                                            pos_old[i, 2], geom, zb_old, zt_old)[0]
-                if d_old >= radius:
-                    counters[counter] += 1
-        acc[i, 0] += fx / m
-        acc[i, 1] += fy / m
-        acc[i, 2] += fz / m
-        if rot:
-            alpha[i, 0] += qx / inertia
-            alpha[i, 1] += qy / inertia
-            alpha[i, 2] += qz / inertia
+    fx = fy = fz = qx = qy = qz = 0.0
+    n_wall = n_edge = n_piston = 0        # contacts that began this step
+    x, y, z = pos[i, 0], pos[i, 1], pos[i, 2]
+    # fast exit: most grains touch nothing
+    jx = int(math.floor(x / sx + 0.5))
+    jy = int(math.floor(y / sy + 0.5))
+    near_x = parts and 0 < jx < kx and abs(x - jx * sx) < radius
+    near_y = parts and 0 < jy < ky and abs(y - jy * sy) < radius
+    if not (near_x or near_y or x < radius or lx - x < radius or y < radius
+            or ly - y < radius or z - zb < radius or zt - z < radius):
+        return fx, fy, fz, qx, qy, qz, n_wall, n_edge, n_piston
+    vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
+    wx, wy, wz = omega[i, 0], omega[i, 1], omega[i, 2]
+    # up to 8 surfaces: 4 side walls, the nearest partition along x and y, 2 pistons
+    for f in range(8):
+        kind, code, counter, wall_vz = ph.EV_WALL, -1, 0, 0.0
+        if f < 4:
+            code = (0, nxp, kx + 1, kx + 1 + nyp)[f]
+        elif f == 4:
+            if not near_x:
+                continue
+            code = jx
+        elif f == 5:
+            if not near_y:
+                continue
+            code = kx + 1 + jy
+        else:
+            kind, code, counter = ph.EV_PISTON, f - 6, 2
+            wall_vz = pistons[1] if code == 0 else pistons[3]
+        d, nx, ny, nz = sf.surface_distance(kind, code, x, y, z, geom, zb, zt)
+        overlap = radius - d
+        if overlap <= 0.0 or (nx == 0.0 and ny == 0.0 and nz == 0.0):
+            continue                     # apart, or the centre on a partition: no normal
+        if (f == 4 or f == 5) and nz != 0.0:
+            counter = 1
+        ax, ay, az, bx, by, bz = _wall_force(nx, ny, nz, overlap, vx, vy, vz - wall_vz,
+                                             wx, wy, wz, kn, gam, kt, mu, radius, rot)
+        fx += ax
+        fy += ay
+        fz += az
+        qx += bx
+        qy += by
+        qz += bz
+        if count:   # a contact that started this step
+            d_old = sf.surface_distance(kind, code, pos_old[i, 0], pos_old[i, 1],
+                                        pos_old[i, 2], geom, zb_old, zt_old)[0]
+            if d_old >= radius:
+                n_wall += counter == 0
+                n_edge += counter == 1
+                n_piston += counter == 2
+    return fx, fy, fz, qx, qy, qz, n_wall, n_edge, n_piston
 
 
-@jit
+@jit_inline
+def _pair_force(i, j, pos, vel, omega, params, box, periodic):
+    """(touching, force on i [N] (minus that on j), torque on each [N m]) of the pair (i, j);
+    zeros when they are apart."""
+    kn, gam = params[S_KN], params[S_GAMMA]
+    kt, mu = params[S_KT], params[S_MU]
+    radius = params[S_RADIUS]
+    sigma = 2.0 * radius
+    dx = _min_image(pos[j, 0] - pos[i, 0], box, periodic)
+    dy = _min_image(pos[j, 1] - pos[i, 1], box, periodic)
+    dz = _min_image(pos[j, 2] - pos[i, 2], box, periodic)
+    r2 = dx * dx + dy * dy + dz * dz
+    if r2 >= sigma * sigma:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    r = math.sqrt(r2)
+    nx, ny, nz = dx / r, dy / r, dz / r              # from i to j
+    delta = sigma - r
+    rvx = vel[i, 0] - vel[j, 0]
+    rvy = vel[i, 1] - vel[j, 1]
+    rvz = vel[i, 2] - vel[j, 2]
+    vn = rvx * nx + rvy * ny + rvz * nz               # approach speed = d(delta)/dt
+    fn = kn * delta + gam * vn
+    fx, fy, fz = -fn * nx, -fn * ny, -fn * nz         # force on i
+    qx = qy = qz = 0.0
+    if mu > 0.0:
+        wx = omega[i, 0] + omega[j, 0]
+        wy = omega[i, 1] + omega[j, 1]
+        wz = omega[i, 2] + omega[j, 2]
+        gx = rvx + radius * (wy * nz - wz * ny)
+        gy = rvy + radius * (wz * nx - wx * nz)
+        gz = rvz + radius * (wx * ny - wy * nx)
+        tx, ty, tz = _tangential(gx, gy, gz, nx, ny, nz, fn, kt, mu)
+        fx += tx
+        fy += ty
+        fz += tz
+        qx = radius * (ny * tz - nz * ty)             # both grains get the torque R n x F_t(on i)
+        qy = radius * (nz * tx - nx * tz)
+        qz = radius * (nx * ty - ny * tx)
+    return True, fx, fy, fz, qx, qy, qz
+
+
+@jit_parallel
 def forces(t, t_old, pos, pos_old, vel, omega, acc, alpha, geom, params, periodic, pair_i,
-           pair_j, n_pairs, counters, count):
+           pair_j, n_pairs, counters, count, buf_acc, buf_alpha):
     """Accelerations ``acc`` and angular accelerations ``alpha`` at time t [s].
 
     ``vel``, ``omega`` are the (predicted) velocities at t. With ``count``, contacts that have
-    begun since the positions ``pos_old`` at ``t_old`` are counted.
+    begun since the positions ``pos_old`` at ``t_old`` are counted. The pair list is cut into
+    ``buf_acc.shape[0]`` equal chunks, one per thread, each summed into its own buffer
+    (``buf_acc``, ``buf_alpha``: (chunks, n, 3)), then the buffers are added per grain in chunk
+    order with the walls' forces: no two threads write the same number, and the result
+    depends on the number of chunks only (one chunk: the serial sums, to the last bit).
     """
     n = pos.shape[0]
-    kn, gam = params[S_KN], params[S_GAMMA]
-    kt, mu = params[S_KT], params[S_MU]
-    m, inertia, radius = params[S_MASS], params[S_INERTIA], params[S_RADIUS]
-    rot = mu > 0.0
-    sigma = 2.0 * radius
-    s2 = sigma * sigma
+    m, inertia = params[S_MASS], params[S_INERTIA]
+    rot = params[S_MU] > 0.0
     box = geom[ph.G_LX]
-    for i in range(n):
-        acc[i, 0] = acc[i, 1] = acc[i, 2] = 0.0
-        alpha[i, 0] = alpha[i, 1] = alpha[i, 2] = 0.0
-    for p in range(n_pairs):
-        i, j = pair_i[p], pair_j[p]
-        dx = _min_image(pos[j, 0] - pos[i, 0], box, periodic)
-        dy = _min_image(pos[j, 1] - pos[i, 1], box, periodic)
-        dz = _min_image(pos[j, 2] - pos[i, 2], box, periodic)
-        r2 = dx * dx + dy * dy + dz * dz
-        if r2 >= s2:
-            continue
-        r = math.sqrt(r2)
-        nx, ny, nz = dx / r, dy / r, dz / r              # from i to j
-        delta = sigma - r
-        rvx = vel[i, 0] - vel[j, 0]
-        rvy = vel[i, 1] - vel[j, 1]
-        rvz = vel[i, 2] - vel[j, 2]
-        vn = rvx * nx + rvy * ny + rvz * nz               # approach speed = d(delta)/dt
-        fn = kn * delta + gam * vn
-        fx, fy, fz = -fn * nx, -fn * ny, -fn * nz         # force on i
-        if rot:
-            wx = omega[i, 0] + omega[j, 0]
-            wy = omega[i, 1] + omega[j, 1]
-            wz = omega[i, 2] + omega[j, 2]
-            gx = rvx + radius * (wy * nz - wz * ny)
-            gy = rvy + radius * (wz * nx - wx * nz)
-            gz = rvz + radius * (wx * ny - wy * nx)
-            tx, ty, tz = _tangential(gx, gy, gz, nx, ny, nz, fn, kt, mu)
-            fx += tx
-            fy += ty
-            fz += tz
-            # both grains get the torque R n x F_t(on i)
-            ax = radius * (ny * tz - nz * ty) / inertia
-            ay = radius * (nz * tx - nx * tz) / inertia
-            az = radius * (nx * ty - ny * tx) / inertia
-            alpha[i, 0] += ax
-            alpha[i, 1] += ay
-            alpha[i, 2] += az
-            alpha[j, 0] += ax
-            alpha[j, 1] += ay
-            alpha[j, 2] += az
-        acc[i, 0] += fx / m
-        acc[i, 1] += fy / m
-        acc[i, 2] += fz / m
-        acc[j, 0] -= fx / m
-        acc[j, 1] -= fy / m
-        acc[j, 2] -= fz / m
-        if count:
-            ox = _min_image(pos_old[j, 0] - pos_old[i, 0], box, periodic)
-            oy = _min_image(pos_old[j, 1] - pos_old[i, 1], box, periodic)
-            oz = _min_image(pos_old[j, 2] - pos_old[i, 2], box, periodic)
-            if ox * ox + oy * oy + oz * oz >= s2:
-                counters[SC_PAIR] += 1
-    if geom[ph.G_KIND] == ph.KIND_CELL:
-        pistons = np.empty(6)
+    n_chunks = buf_acc.shape[0]
+    pair_counts = np.zeros(n_chunks, np.int64)
+    s2 = 4.0 * params[S_RADIUS] * params[S_RADIUS]
+    for c in prange(n_chunks):
+        ba, bw = buf_acc[c], buf_alpha[c]
+        for i in range(n):
+            for d in range(3):
+                ba[i, d] = 0.0
+                bw[i, d] = 0.0
+        for p in range(c * n_pairs // n_chunks, (c + 1) * n_pairs // n_chunks):
+            i, j = pair_i[p], pair_j[p]
+            touching, fx, fy, fz, qx, qy, qz = _pair_force(i, j, pos, vel, omega, params, box,
+                                                           periodic)
+            if not touching:
+                continue
+            if rot:
+                ax, ay, az = qx / inertia, qy / inertia, qz / inertia
+                bw[i, 0] += ax
+                bw[i, 1] += ay
+                bw[i, 2] += az
+                bw[j, 0] += ax
+                bw[j, 1] += ay
+                bw[j, 2] += az
+            ba[i, 0] += fx / m
+            ba[i, 1] += fy / m
+            ba[i, 2] += fz / m
+            ba[j, 0] -= fx / m
+            ba[j, 1] -= fy / m
+            ba[j, 2] -= fz / m
+            if count:
+                ox = _min_image(pos_old[j, 0] - pos_old[i, 0], box, periodic)
+                oy = _min_image(pos_old[j, 1] - pos_old[i, 1], box, periodic)
+                oz = _min_image(pos_old[j, 2] - pos_old[i, 2], box, periodic)
+                if ox * ox + oy * oy + oz * oz >= s2:
+                    pair_counts[c] += 1
+    cell = geom[ph.G_KIND] == ph.KIND_CELL
+    pistons = np.zeros(6)
+    if cell:
         pistons[0], pistons[1] = sf.piston_state(t, 0, geom)
         pistons[2], pistons[3] = sf.piston_state(t, 1, geom)
         pistons[4] = sf.piston_state(t_old, 0, geom)[0]
         pistons[5] = sf.piston_state(t_old, 1, geom)[0]
-        wall_forces(pistons, pos, pos_old, vel, omega, acc, alpha, geom, params, counters,
-                    count)
+    walls = edges = piston_contacts = 0
+    for i in prange(n):
+        for d in range(3):
+            a = 0.0
+            w = 0.0
+            for c in range(n_chunks):
+                a += buf_acc[c, i, d]
+                w += buf_alpha[c, i, d]
+            acc[i, d] = a
+            alpha[i, d] = w
+        if cell:
+            fx, fy, fz, qx, qy, qz, nw, ne, npi = _wall_force_on(i, pistons, pos, pos_old, vel,
+                                                                 omega, geom, params, count)
+            acc[i, 0] += fx / m
+            acc[i, 1] += fy / m
+            acc[i, 2] += fz / m
+            if rot:
+                alpha[i, 0] += qx / inertia
+                alpha[i, 1] += qy / inertia
+                alpha[i, 2] += qz / inertia
+            walls += nw
+            edges += ne
+            piston_contacts += npi
+    counters[SC_PAIR] += pair_counts.sum()
+    counters[SC_WALL] += walls
+    counters[SC_EDGE] += edges
+    counters[SC_PISTON] += piston_contacts
 
 
 # -- the integrator -------------------------------------------------------------------------------
 @jit
 def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, alpha_new,
             pos_old, vpred, wpred, pos_build, geom, params, ncell, cell_size, origin, periodic,
-            head, nxt, gcell, pair_i, pair_j, n_pairs, counters):
+            head, nxt, gcell, pair_i, pair_j, n_pairs, counters, buf_acc, buf_alpha):
     """Velocity-Verlet steps s_begin..s_end-1 of length h [s]; step s ends at t_start + (s+1) h.
 
     ``n_pairs[0]`` is the current length of the Verlet list (-1: rebuild at the next step).
@@ -393,7 +436,7 @@ def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, al
                 for d in range(3):
                     pos_build[i, d] = pos[i, d]
         forces(t, t_old, pos, pos_old, vpred, wpred, acc_new, alpha_new, geom, params,
-               periodic, pair_i, pair_j, n_pairs[0], counters, True)
+               periodic, pair_i, pair_j, n_pairs[0], counters, True, buf_acc, buf_alpha)
         for i in range(n):
             for d in range(3):
                 vel[i, d] += 0.5 * h * (acc[i, d] + acc_new[i, d])

@@ -231,24 +231,48 @@ def test_driven_cell_with_friction():
     assert chi2 < 3 * (len(Z_BINS) - 1)
 
 
+THREADS = """
+import json, sys
+import numpy as np
+import edmd
+grains = edmd.Grains(n_grains=500, restitution=0.8, friction=0.3)
+box = edmd.PeriodicBox(length=(500 * grains.volume / 0.25) ** (1 / 3))
+out = {}
+for key, threads in (("one", 1), ("two", 2), ("one again", 1)):
+    sim = edmd.Simulation(box, grains, seed=3, engine="soft", engine_options={"threads": threads})
+    run = sim.run(duration=1e-3, progress=False)
+    out[key] = (np.concatenate([sim.positions, sim.velocities, sim.angular_velocities]).tolist(),
+                run.stats["collisions"], run.metadata["soft.threads"])
+json.dump(out, sys.stdout)
+"""
+
+
 def test_threads_change_only_the_order_of_the_sums():
     """A dense soft gas (packing 0.25, several contacts per grain) advanced on 1 and 2 threads:
     the same contacts, the same state to 1e-9 (the pair list is cut in two chunks summed in
-    another order), one thread repeatable to the last bit, and the thread count recorded."""
+    another order), one thread repeatable to the last bit, and the thread count recorded. In a
+    subprocess: the test process itself never starts OpenMP threads, which a later fork of a
+    process pool would inherit badly."""
+    import json
+    import subprocess
+    import sys
+
     import numba
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("this machine gives numba one thread: nothing to compare")
-    grains = edmd.Grains(n_grains=500, restitution=0.8, friction=0.3)
-    box = edmd.PeriodicBox(length=(500 * grains.volume / 0.25) ** (1 / 3))
-    runs = {}
-    for key, threads in (("one", 1), ("two", 2), ("one again", 1)):
-        sim = edmd.Simulation(box, grains, seed=3, engine="soft", engine_options={"threads": threads})
-        run = sim.run(duration=1e-3, progress=False)
-        runs[key] = (np.concatenate([sim.positions, sim.velocities, sim.angular_velocities]),
-                     run.stats["collisions"], run.metadata["soft.threads"])
+    done = subprocess.run([sys.executable, "-c", THREADS], capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    runs = {k: (np.array(v[0]), v[1], v[2]) for k, v in json.loads(done.stdout).items()}
     assert runs["one"][1] > 500 and runs["one"][1] == runs["two"][1]
     np.testing.assert_allclose(runs["two"][0], runs["one"][0], rtol=1e-9, atol=1e-12)
     np.testing.assert_array_equal(runs["one again"][0], runs["one"][0])
     assert (runs["one"][2], runs["two"][2]) == (1, 2)
-    with pytest.raises(edmd.params.ParameterError, match="threads=0 must be an integer in"):
-        edmd.Simulation(box, grains, seed=3, engine="soft", engine_options={"threads": 0})
+
+
+def test_threads_out_of_range_are_refused():
+    grains = edmd.Grains(n_grains=20)
+    for bad in (0, 1.5, 10**6):
+        with pytest.raises(edmd.params.ParameterError, match=f"threads={bad!r} must be an integer in"):
+            edmd.Simulation(edmd.SpaceGrainsCell(), grains, seed=3, engine="soft",
+                            engine_options={"threads": bad})

@@ -52,6 +52,10 @@ from . import kernel as k
 
 #: Default number of time steps per (pair) contact duration.
 STEPS_PER_CONTACT = 50
+#: Grains from which the engine uses all cores by default: a step's parallel loops cost about
+#: 7 us each to start on the 2-core test machine, against 28 us per step at N = 1000 (two
+#: threads ran at 0.52 times one thread's speed there, and at 1.20 times at N = 4200).
+PARALLEL_FROM = 3000
 #: Default sticking relaxation time of the tangential force, in pair contact durations.
 TANGENTIAL_RELAXATION = 0.1
 #: Default Verlet-list skin, in grain radii.
@@ -149,9 +153,11 @@ class SoftEngine(Engine):
         Impact speed at which the overlap is R/100 (default: the container's, twice the
         piston speed); k_n scales as its square (a stiffness-convergence knob).
     threads : int or None
-        Threads of the force loop (default: all of numba's, one per core). The pair list is
-        cut into this many chunks, so a run depends on ``threads`` only to floating-point
-        order, and with one thread it is the serial loop's to the last bit.
+        Threads of the integrator and the force loop. The pair list is cut into this many
+        chunks, so a run depends on ``threads`` only to floating-point order, and with one
+        thread it is the serial loop's to the last bit. Default: all of numba's threads (one
+        per core) from :data:`PARALLEL_FROM` grains on, one thread below, where starting the
+        parallel loops of a step costs more than they save (``benchmarks/bench_soft.py``).
 
     Examples
     --------
@@ -175,7 +181,7 @@ class SoftEngine(Engine):
         n = grains.n_grains
         most = numba.config.NUMBA_NUM_THREADS
         if threads is None:
-            threads = most
+            threads = most if n >= PARALLEL_FROM else 1
         if not (isinstance(threads, (int, np.integer)) and 1 <= threads <= most):
             raise ParameterError(f"threads={threads!r} must be an integer in [1, {most}] "
                                  "(numba's threads on this machine)")

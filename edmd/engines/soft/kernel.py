@@ -378,7 +378,7 @@ def forces(t, t_old, pos, pos_old, vel, omega, acc, alpha, geom, params, periodi
 
 
 # -- the integrator -------------------------------------------------------------------------------
-@jit
+@jit_parallel
 def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, alpha_new,
             pos_old, vpred, wpred, pos_build, geom, params, ncell, cell_size, origin, periodic,
             head, nxt, gcell, pair_i, pair_j, n_pairs, counters, buf_acc, buf_alpha):
@@ -399,8 +399,8 @@ def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, al
     for s in range(s_begin, s_end):
         t_old = t_start + s * h
         t = t_start + (s + 1) * h
-        rebuild = n_pairs[0] < 0
-        for i in range(n):
+        moved = 0                         # grains beyond half the skin since the last build
+        for i in prange(n):
             for d in range(3):
                 x = pos[i, d]
                 pos_old[i, d] = x
@@ -414,13 +414,12 @@ def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, al
                 vpred[i, d] = vel[i, d] + acc[i, d] * h
                 if rot:
                     wpred[i, d] = omega[i, d] + alpha[i, d] * h
-            if not rebuild:
-                ex = _min_image(pos[i, 0] - pos_build[i, 0], box, periodic)
-                ey = _min_image(pos[i, 1] - pos_build[i, 1], box, periodic)
-                ez = _min_image(pos[i, 2] - pos_build[i, 2], box, periodic)
-                if ex * ex + ey * ey + ez * ez >= lim2:
-                    rebuild = True
-        if rebuild:
+            ex = _min_image(pos[i, 0] - pos_build[i, 0], box, periodic)
+            ey = _min_image(pos[i, 1] - pos_build[i, 1], box, periodic)
+            ez = _min_image(pos[i, 2] - pos_build[i, 2], box, periodic)
+            if ex * ex + ey * ey + ez * ez >= lim2:
+                moved += 1
+        if n_pairs[0] < 0 or moved > 0:
             m = build_pairs(pos, ncell, cell_size, origin, periodic, box, reach, head, nxt,
                             gcell, pair_i, pair_j)
             if m < 0:
@@ -437,7 +436,7 @@ def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, al
                     pos_build[i, d] = pos[i, d]
         forces(t, t_old, pos, pos_old, vpred, wpred, acc_new, alpha_new, geom, params,
                periodic, pair_i, pair_j, n_pairs[0], counters, True, buf_acc, buf_alpha)
-        for i in range(n):
+        for i in prange(n):
             for d in range(3):
                 vel[i, d] += 0.5 * h * (acc[i, d] + acc_new[i, d])
                 acc[i, d] = acc_new[i, d]

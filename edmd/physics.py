@@ -214,11 +214,10 @@ def collide_piston(vel, omega, i, side, piston_vz, v_min, eps, mu, beta0, radius
     """Collide grain i with the bottom (side 0) or top (side 1) piston moving at ``piston_vz``.
 
     :func:`collide_wall` in the piston's frame, then one rule for a grain the piston carries:
-    the grain leaves at least ``v_min`` [m/s] faster than the piston. The engines pass
-    ``v_min = a tc`` while the piston accelerates into the cell at ``a`` [m/s^2] (else 0), the
-    speed a contact of duration tc [s] gives: a grain at rest on the piston then rides it in
-    elastic micro-bounces (the TC rule) about ``2 tc`` apart, instead of bounces at a relative
-    speed of round-off, which no clock resolves. Returns whether a collision happened.
+    the grain leaves at least ``v_min`` [m/s] faster than the piston (the engines pass
+    :func:`edmd.surfaces.piston_contact_speeds`'s), so that a grain at rest on the piston rides
+    it in elastic micro-bounces within the TC time instead of bounces at a relative speed of
+    round-off, which no clock resolves. Returns whether a collision happened.
     """
     sgn = 1.0 if side == 0 else -1.0
     if not collide_wall(vel, omega, i, 0.0, 0.0, -sgn, piston_vz, eps, mu, beta0, radius):

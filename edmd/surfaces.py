@@ -54,6 +54,8 @@ PISTON_TOLERANCE = 1e-12
 PISTON_MAX_ITERATIONS = 64
 #: Overlap accepted when looking for the next wall ahead of a grain [m].
 WALL_SLACK = 1e-12
+#: Flight time, in TC times, between the micro-bounces of a grain the piston carries.
+CARRY_FLIGHT = 0.8
 
 
 # -- where the surfaces are -----------------------------------------------------------------------
@@ -84,9 +86,12 @@ def piston_acceleration_inward(t, geom):
 @jit_inline
 def piston_contact_speeds(t, side, geom, tc):
     """Velocity [m/s] of a piston at t [s] and the least speed [m/s] a grain leaves it with, the
-    ``v_min`` of :func:`edmd.physics.collide_piston`: a tc while the piston accelerates into
-    the cell at a, negative (no effect) otherwise."""
-    return piston_state(t, side, geom)[1], piston_acceleration_inward(t, geom) * tc
+    ``v_min`` of :func:`edmd.physics.collide_piston`: ``CARRY_FLIGHT a tc / 2`` while the
+    piston accelerates into the cell at a, negative (no effect) otherwise. A grain that leaves
+    at v_min comes back after ``2 v_min / a = CARRY_FLIGHT tc``: within the TC time, so a carried
+    grain chatters elastically, as one that came to rest on the piston by itself does."""
+    return (piston_state(t, side, geom)[1],
+            0.5 * CARRY_FLIGHT * piston_acceleration_inward(t, geom) * tc)
 
 
 @jit_inline

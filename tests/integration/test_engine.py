@@ -170,8 +170,8 @@ def test_tc_rule_prevents_the_collapse_and_is_counted():
 
 def test_a_grain_resting_on_the_pushing_piston_rides_it():
     """One grain at rest on the bottom piston just as it starts to accelerate upwards (phase
-    pi): carried in micro-bounces, about one per 2 tc, until the piston decelerates at its
-    mean position (phase 2 pi), then it leaves at the piston's top speed."""
+    pi): carried in elastic micro-bounces, one per CARRY_FLIGHT tc, until the piston
+    decelerates at its mean position (phase 2 pi), then it leaves at the piston's top speed."""
     cell = edmd.SpaceGrainsCell(compartments=(1, 1))
     grains = edmd.Grains(n_grains=1, restitution=0.9, friction=0.3, tc=1e-5)
     t0 = 0.5 / cell.frequency
@@ -180,7 +180,8 @@ def test_a_grain_resting_on_the_pushing_piston_rides_it():
                           velocities=[[0.0, 0.0, vb]], time=t0)
     sim.run(duration=0.49 / cell.frequency, progress=False)
     bounces = sim.engine.stats["piston_collisions"]
-    assert bounces == pytest.approx(0.49 / cell.frequency / (2 * grains.tc), rel=0.2)
+    assert bounces == pytest.approx(0.49 / cell.frequency / (sf.CARRY_FLIGHT * grains.tc), rel=0.2)
+    assert sim.engine.stats["tc_collisions"] > 0.9 * bounces          # elastic chatter
     sim.run(duration=0.02 / cell.frequency, progress=False)
     vz = sim.velocities[0, 2]
     assert vz == pytest.approx(cell.amplitude * 2 * math.pi * cell.frequency, rel=0.01)

@@ -82,16 +82,16 @@ def test_piston_not_hit_again_right_after_leaving():
 
 
 def test_piston_contact_speeds():
-    """The piston's velocity and v_min = a tc: positive while it accelerates into the cell
+    """The piston's velocity and v_min = 0.4 a tc: positive while it accelerates into the cell
     (phase 3 pi / 2: a = A omega^2 for both pistons), negative half a period later."""
     tc = 1e-5
     a = CELL.amplitude * CELL.angular_frequency ** 2
     for side in (0, 1):
         vp, v_min = sf.piston_contact_speeds(0.075, side, GEOM, tc)
         assert vp == pytest.approx(0.0, abs=1e-12)
-        assert v_min == pytest.approx(a * tc, rel=1e-12)
+        assert v_min == pytest.approx(0.4 * a * tc, rel=1e-12)
         vp, v_min = sf.piston_contact_speeds(0.025, side, GEOM, tc)
-        assert v_min == pytest.approx(-a * tc, rel=1e-12)
+        assert v_min == pytest.approx(-0.4 * a * tc, rel=1e-12)
 
 
 def test_piston_search_moves_on_at_the_clock_resolution():

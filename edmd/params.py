@@ -87,10 +87,11 @@ class Grains:
         {0.8, 0.85, 0.9, 0.95} and mu in {0, 0.1, 0.2, 0.3, 0.5}, the one-compartment onset, the
         four-compartment diagram after 1200 periods, the flux function and the flux shares, and
         scored each point by its distance to the paper's numbers in units of the paper checks'
-        tolerances: every rough point reproduces the paper's diagram, no smooth one does. Its
-        first pass (one seed) does not yet separate the rough points; these are the parameters
-        of the first look, whose flux shares are the paper's, kept until the complete map
-        decides (README, paper_checks/README.md).
+        tolerances: every rough point reproduces the paper's diagram, no smooth one does. The
+        complete base map scores eps = 0.85 with mu = 0.3-0.5 best (5.42, against 8.11 here);
+        these are still the parameters of the first look, whose flux shares are the paper's,
+        until the refinement around the best point decides between its near-tied points
+        (README, paper_checks/README.md).
 
         Parameters
         ----------

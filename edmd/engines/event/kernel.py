@@ -225,21 +225,29 @@ def _scan_pairs(S, C, E, g, t_now, geom, sigma, periodic, x0, x1, y0, y1, z0, z1
                     continue
                 firsts[m] = C.head[row + cx]
                 m += 1
-    for i in range(m):
-        k = firsts[i]
-        while k >= 0:
-            if k != g:
-                if field:
+    # two walks, so that the straight-line one (the hot loop) carries no field branch
+    if field:
+        for i in range(m):
+            k = firsts[i]
+            while k >= 0:
+                if k != g:
                     t = fd.pair_contact_time(
                         xi, yi, zi, ui, vi, wi, ti, pos[k, 0], pos[k, 1], pos[k, 2],
                         vel[k, 0], vel[k, 1], vel[k, 2], t_upd[k], sigma, geom)
-                else:
+                    if t < best:
+                        best, partner = t, k
+                k = nxt[k]
+    else:
+        for i in range(m):
+            k = firsts[i]
+            while k >= 0:
+                if k != g:
                     t = ph.pair_contact_time_scalar(
                         xi, yi, zi, ui, vi, wi, ti, pos[k, 0], pos[k, 1], pos[k, 2],
                         vel[k, 0], vel[k, 1], vel[k, 2], t_upd[k], box, inv_box, sigma, t_now)
-                if t < best:
-                    best, partner = t, k
-            k = nxt[k]
+                    if t < best:
+                        best, partner = t, k
+                k = nxt[k]
     if partner >= 0:
         E.t[g] = best
         E.kind[g] = ph.EV_PAIR

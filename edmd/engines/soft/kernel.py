@@ -285,17 +285,11 @@ def _pair_force(i, j, pos, vel, omega, params, box, periodic):
 
 
 @jit_parallel
-def forces(t, t_old, pos, pos_old, vel, omega, acc, alpha, geom, params, periodic, pair_i,
-           pair_j, n_pairs, counters, count, buf_acc, buf_alpha):
-    """Accelerations ``acc`` and angular accelerations ``alpha`` at time t [s].
-
-    ``vel``, ``omega`` are the (predicted) velocities at t. With ``count``, contacts that have
-    begun since the positions ``pos_old`` at ``t_old`` are counted. The pair list is cut into
-    ``buf_acc.shape[0]`` equal chunks, one per thread, each summed into its own buffer
-    (``buf_acc``, ``buf_alpha``: (chunks, n, 3)), then the buffers are added per grain in chunk
-    order with the walls' forces: no two threads write the same number, and the result
-    depends on the number of chunks only (one chunk: the serial sums, to the last bit).
-    """
+def _pair_forces(pos, pos_old, vel, omega, params, geom, periodic, pair_i, pair_j, n_pairs,
+                 count, buf_acc, buf_alpha):
+    """The pair contacts' accelerations, the pair list cut into ``buf_acc.shape[0]`` equal
+    chunks, one per thread, each summed into its own buffer (``buf_acc``, ``buf_alpha``:
+    (chunks, n, 3)); with ``count``, the number of contacts begun since ``pos_old``."""
     n = pos.shape[0]
     m, inertia = params[S_MASS], params[S_INERTIA]
     rot = params[S_MU] > 0.0
@@ -335,49 +329,107 @@ def forces(t, t_old, pos, pos_old, vel, omega, acc, alpha, geom, params, periodi
                 oz = _min_image(pos_old[j, 2] - pos_old[i, 2], box, periodic)
                 if ox * ox + oy * oy + oz * oz >= s2:
                     pair_counts[c] += 1
-    cell = geom[ph.G_KIND] == ph.KIND_CELL
+    return pair_counts.sum()
+
+
+@jit_inline
+def _surroundings(t, t_old, geom):
+    """What acts on every grain at time t [s] besides its neighbours: the pistons' (z, v_z)
+    at t and z at the previous step's t_old (see :func:`_wall_force_on`), and the field."""
     pistons = np.zeros(6)
-    if cell:
+    if geom[ph.G_KIND] == ph.KIND_CELL:
         pistons[0], pistons[1] = sf.piston_state(t, 0, geom)
         pistons[2], pistons[3] = sf.piston_state(t, 1, geom)
         pistons[4] = sf.piston_state(t_old, 0, geom)[0]
         pistons[5] = sf.piston_state(t_old, 1, geom)[0]
-    field = fd.has_field(geom)
-    gx, gy, gz = geom[ph.G_GX], geom[ph.G_GY], fd.acceleration_z(t, geom)
+    return pistons, geom[ph.G_GX], geom[ph.G_GY], fd.acceleration_z(t, geom)
+
+
+@jit_inline
+def _grain_acceleration(i, pistons, gx, gy, gz, pos, pos_old, vel, omega, acc, alpha, geom,
+                        params, count, buf_acc, buf_alpha):
+    """Grain i's acceleration and angular acceleration into ``acc[i]``, ``alpha[i]``: its pair
+    buffers added in chunk order, then the walls' forces and the field; returns the wall,
+    edge and piston contacts begun this step."""
+    m, inertia = params[S_MASS], params[S_INERTIA]
+    rot = params[S_MU] > 0.0
+    for d in range(3):
+        a = 0.0
+        w = 0.0
+        for c in range(buf_acc.shape[0]):
+            a += buf_acc[c, i, d]
+            w += buf_alpha[c, i, d]
+        acc[i, d] = a
+        alpha[i, d] = w
+    nw = ne = npi = 0
+    if geom[ph.G_KIND] == ph.KIND_CELL:
+        fx, fy, fz, qx, qy, qz, nw, ne, npi = _wall_force_on(i, pistons, pos, pos_old, vel,
+                                                             omega, geom, params, count)
+        acc[i, 0] += fx / m
+        acc[i, 1] += fy / m
+        acc[i, 2] += fz / m
+        if rot:
+            alpha[i, 0] += qx / inertia
+            alpha[i, 1] += qy / inertia
+            alpha[i, 2] += qz / inertia
+    if fd.has_field(geom):
+        acc[i, 0] += gx
+        acc[i, 1] += gy
+        acc[i, 2] += gz
+    return nw, ne, npi
+
+
+@jit_parallel
+def forces(t, t_old, pos, pos_old, vel, omega, acc, alpha, geom, params, periodic, pair_i,
+           pair_j, n_pairs, counters, count, buf_acc, buf_alpha):
+    """Accelerations ``acc`` and angular accelerations ``alpha`` at time t [s].
+
+    ``vel``, ``omega`` are the (predicted) velocities at t. With ``count``, contacts that have
+    begun since the positions ``pos_old`` at ``t_old`` are counted. No two threads write the
+    same number, and the result depends on the number of chunks of the pair list only (one
+    chunk: the serial sums, to the last bit).
+    """
+    counters[SC_PAIR] += _pair_forces(pos, pos_old, vel, omega, params, geom, periodic, pair_i,
+                                      pair_j, n_pairs, count, buf_acc, buf_alpha)
+    pistons, gx, gy, gz = _surroundings(t, t_old, geom)
     walls = edges = piston_contacts = 0
-    for i in prange(n):
-        for d in range(3):
-            a = 0.0
-            w = 0.0
-            for c in range(n_chunks):
-                a += buf_acc[c, i, d]
-                w += buf_alpha[c, i, d]
-            acc[i, d] = a
-            alpha[i, d] = w
-        if cell:
-            fx, fy, fz, qx, qy, qz, nw, ne, npi = _wall_force_on(i, pistons, pos, pos_old, vel,
-                                                                 omega, geom, params, count)
-            acc[i, 0] += fx / m
-            acc[i, 1] += fy / m
-            acc[i, 2] += fz / m
-            if rot:
-                alpha[i, 0] += qx / inertia
-                alpha[i, 1] += qy / inertia
-                alpha[i, 2] += qz / inertia
-            walls += nw
-            edges += ne
-            piston_contacts += npi
-        if field:
-            acc[i, 0] += gx
-            acc[i, 1] += gy
-            acc[i, 2] += gz
-    counters[SC_PAIR] += pair_counts.sum()
+    for i in prange(pos.shape[0]):
+        nw, ne, npi = _grain_acceleration(i, pistons, gx, gy, gz, pos, pos_old, vel, omega, acc,
+                                          alpha, geom, params, count, buf_acc, buf_alpha)
+        walls += nw
+        edges += ne
+        piston_contacts += npi
     counters[SC_WALL] += walls
     counters[SC_EDGE] += edges
     counters[SC_PISTON] += piston_contacts
 
 
 # -- the integrator -------------------------------------------------------------------------------
+@jit_inline
+def _drift(i, h, pos, vel, omega, acc, alpha, pos_old, vpred, wpred, pos_build, box, periodic,
+           rot, lim2):
+    """Grain i's position a step h [s] on, and its predicted velocities; 1 if it has moved
+    more than half the skin (``lim2`` is its square) since the last build of the list."""
+    hh = 0.5 * h * h
+    for d in range(3):
+        x = pos[i, d]
+        pos_old[i, d] = x
+        x += vel[i, d] * h + acc[i, d] * hh
+        if periodic:
+            if x >= box:
+                x -= box
+            elif x < 0.0:
+                x += box
+        pos[i, d] = x
+        vpred[i, d] = vel[i, d] + acc[i, d] * h
+        if rot:
+            wpred[i, d] = omega[i, d] + alpha[i, d] * h
+    ex = _min_image(pos[i, 0] - pos_build[i, 0], box, periodic)
+    ey = _min_image(pos[i, 1] - pos_build[i, 1], box, periodic)
+    ez = _min_image(pos[i, 2] - pos_build[i, 2], box, periodic)
+    return 1 if ex * ex + ey * ey + ez * ez >= lim2 else 0
+
+
 @jit_parallel
 def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, alpha_new,
             pos_old, vpred, wpred, pos_build, geom, params, ncell, cell_size, origin, periodic,
@@ -387,6 +439,10 @@ def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, al
     ``n_pairs[0]`` is the current length of the Verlet list (-1: rebuild at the next step).
     Returns (status, next step): STATUS_OVERFLOW when the pair arrays are too small (grow them
     and call again from the returned step, which has not been taken).
+
+    Two parallel loops a step (starting one costs microseconds): the pair chunks, then one
+    pass over the grains that adds up each grain's force, kicks it and drifts it into the
+    next step.
     """
     n = pos.shape[0]
     radius = params[S_RADIUS]
@@ -395,30 +451,13 @@ def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, al
     lim2 = 0.25 * skin * skin
     rot = params[S_MU] > 0.0
     box = geom[ph.G_LX]
-    hh = 0.5 * h * h
+    moved = 0                         # grains beyond half the skin since the last build
+    for i in prange(n):
+        moved += _drift(i, h, pos, vel, omega, acc, alpha, pos_old, vpred, wpred, pos_build,
+                        box, periodic, rot, lim2)
     for s in range(s_begin, s_end):
         t_old = t_start + s * h
         t = t_start + (s + 1) * h
-        moved = 0                         # grains beyond half the skin since the last build
-        for i in prange(n):
-            for d in range(3):
-                x = pos[i, d]
-                pos_old[i, d] = x
-                x += vel[i, d] * h + acc[i, d] * hh
-                if periodic:
-                    if x >= box:
-                        x -= box
-                    elif x < 0.0:
-                        x += box
-                pos[i, d] = x
-                vpred[i, d] = vel[i, d] + acc[i, d] * h
-                if rot:
-                    wpred[i, d] = omega[i, d] + alpha[i, d] * h
-            ex = _min_image(pos[i, 0] - pos_build[i, 0], box, periodic)
-            ey = _min_image(pos[i, 1] - pos_build[i, 1], box, periodic)
-            ez = _min_image(pos[i, 2] - pos_build[i, 2], box, periodic)
-            if ex * ex + ey * ey + ez * ez >= lim2:
-                moved += 1
         if n_pairs[0] < 0 or moved > 0:
             m = build_pairs(pos, ncell, cell_size, origin, periodic, box, reach, head, nxt,
                             gcell, pair_i, pair_j)
@@ -434,14 +473,29 @@ def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, al
             for i in range(n):
                 for d in range(3):
                     pos_build[i, d] = pos[i, d]
-        forces(t, t_old, pos, pos_old, vpred, wpred, acc_new, alpha_new, geom, params,
-               periodic, pair_i, pair_j, n_pairs[0], counters, True, buf_acc, buf_alpha)
+        counters[SC_PAIR] += _pair_forces(pos, pos_old, vpred, wpred, params, geom, periodic,
+                                          pair_i, pair_j, n_pairs[0], True, buf_acc, buf_alpha)
+        pistons, gx, gy, gz = _surroundings(t, t_old, geom)
+        drift = s + 1 < s_end
+        moved = walls = edges = piston_contacts = 0
         for i in prange(n):
+            nw, ne, npi = _grain_acceleration(i, pistons, gx, gy, gz, pos, pos_old, vpred, wpred,
+                                              acc_new, alpha_new, geom, params, True, buf_acc,
+                                              buf_alpha)
+            walls += nw
+            edges += ne
+            piston_contacts += npi
             for d in range(3):
                 vel[i, d] += 0.5 * h * (acc[i, d] + acc_new[i, d])
                 acc[i, d] = acc_new[i, d]
                 if rot:
                     omega[i, d] += 0.5 * h * (alpha[i, d] + alpha_new[i, d])
                     alpha[i, d] = alpha_new[i, d]
+            if drift:
+                moved += _drift(i, h, pos, vel, omega, acc, alpha, pos_old, vpred, wpred,
+                                pos_build, box, periodic, rot, lim2)
+        counters[SC_WALL] += walls
+        counters[SC_EDGE] += edges
+        counters[SC_PISTON] += piston_contacts
         counters[SC_STEPS] += 1
     return STATUS_OK, s_end

@@ -7,6 +7,6 @@ CHECKS = ("criterion", "fig1_ks", "fig4_fillings", "fig5_md_diagram", "fig6_flux
           "fig7_iterative", "fig8_theory", "fig9_convergence")
 #: Checks not in ``all``: the calibration map and the soft-sphere cross-check in clusters (hours
 #: of CPU in full mode), and the ground experiments under gravity (beyond the paper).
-EXTRA_CHECKS = ("calibrate", "soft_clusters", "ground_eggers", "ground_fountain", "ground_row")
+EXTRA_CHECKS = ("calibrate", "soft_clusters", "soft_gas", "ground_eggers", "ground_fountain", "ground_row")
 
 __all__ = ["CHECKS", "EXTRA_CHECKS"]

@@ -1,13 +1,16 @@
 """The runs of the calibration map and of the engine cross-checks, each kept as a small ``.npz``
 record the moment it ends.
 
-Two kinds of run, both of plain SI parameters (``engine`` among them: event-driven unless
+Three kinds of run, both of plain SI parameters (``engine`` among them: event-driven unless
 ``"soft"``):
 
 - ``cell``: the paper's 2 x 2 cell from a uniform start, recorded through ``edmd.sweep``'s
   worker (an HDF5 file with checkpoints while it runs, so an interrupted run resumes); when it
   ends its fillings, transition counts and counters go to the record and the HDF5 file is
   deleted.
+- ``gas``: the driven gas of a few hundred grains, after :data:`GAS_WARMUP` periods measured in
+  blocks of :data:`GAS_BLOCK` periods: granular temperature, piston contacts, grain-grain
+  collisions and compartment flux per grain and period, and the density profile along z.
 - ``onset``: one compartment (no partitions), sampled at the four phases 0, pi/2, pi, 3 pi/2
   of every period: the KS statistic D and the centre of mass of the heights between the
   pistons, the histogram of those heights, the summed squared speeds and velocities in each
@@ -40,6 +43,8 @@ PROFILE_BINS = 25
 PHASES = (0.0, 0.25, 0.5, 0.75)
 #: Periods per block of the summed squared speeds per height bin (``v2_sum`` [m^2/s^2]).
 KE_BLOCK = 10
+#: The gas runs: warm-up periods, periods per block, bins of the profile between the pistons.
+GAS_WARMUP, GAS_BLOCK, GAS_BINS = 5, 5, 10
 #: Relative cost of a soft-sphere run against an event-driven one (load balancing only).
 SOFT_COST = 400.0
 
@@ -50,7 +55,7 @@ class MapRun:
 
     Attributes
     ----------
-    kind : {"cell", "onset"}
+    kind : {"cell", "gas", "onset"}
     parameters : tuple of (str, value)
         SI parameters of :meth:`edmd.Simulation.from_parameters` (``n_grains`` included).
     seed, n_periods : int
@@ -86,6 +91,8 @@ class MapRun:
                            ("tc", "tc")):
             if p.get(key) is not None:
                 parts.append(f"{short}={p[key]:g}")
+        parts += [f"{key}={value:g}" for key, value in p.get("engine_options", ())
+                  if key != "threads"]
         parts += [f"N={self.n_grains}", f"seed={self.seed}", f"T={self.n_periods}"]
         return "_".join(parts)
 
@@ -190,6 +197,63 @@ def _onset_run(run: MapRun, folder: Path) -> None:
                  contacts=contacts)
 
 
+def piston_contacts(log, t0: float, t1: float, tc: float) -> int:
+    """Distinct grain-piston contacts in (t0, t1] [s] from an event-engine log: hits of a grain
+    on a piston less than ``tc`` after its previous hit on it are left out. Those are the TC
+    rule's chatter of a grain resting on the accelerating piston (elastic re-hits just under
+    t_c apart, 5.5 % of the hits in the paper's cell, none closer than t_c / 2), one sustained
+    contact of the soft model."""
+    from edmd.physics import EV_PISTON
+    p = log[log[:, 1] == EV_PISTON]
+    order = np.lexsort((p[:, 0], p[:, 3], p[:, 2]))
+    t, key = p[order, 0], p[order, 2] * 2 + p[order, 3]
+    repeat = np.zeros(len(t), bool)
+    repeat[1:] = (key[1:] == key[:-1]) & (np.diff(t) < tc)
+    inside = (t > t0) & (t <= t1)
+    return int(np.sum(inside & ~repeat))
+
+
+def _gas_run(run: MapRun, folder: Path) -> None:
+    import edmd
+    params = run.params
+    n, blocks = run.n_grains, (run.n_periods - GAS_WARMUP) // GAS_BLOCK
+    if run.engine == "event":
+        # about 3 logged events per grain and period; checked below
+        params["engine_options"] = {**dict(params.get("engine_options", ())),
+                                    "log_size": 20 * n * run.n_periods}
+    sim = edmd.Simulation.from_parameters(params, seed=run.seed)
+    half = sim.container.piston_distance / 2
+    bins = np.linspace(-half, half, GAS_BINS + 1)
+    out = {"T": np.empty(blocks), "piston": np.empty(blocks), "pairs": np.empty(blocks),
+           "flux": np.empty(blocks), "profile": np.empty((blocks, GAS_BINS))}
+    c0 = time.process_time()
+    sim.run(GAS_WARMUP, progress=False)
+    for b in range(blocks):
+        temps, profiles = [], []
+
+        def sample(s, _k):
+            v = s.velocities
+            temps.append(s.grains.mass * float(np.mean(np.sum(v * v, axis=1))) / 3)
+            profiles.append(np.histogram(s.positions[:, 2], bins)[0] / n)
+
+        t0 = sim.time
+        r = sim.run(GAS_BLOCK, callback=sample, progress=False)
+        moved = r.transitions.sum() - np.trace(r.transitions, axis1=1, axis2=2).sum()
+        if run.engine == "event":
+            log = sim.engine.logged_events
+            if len(log) >= sim.engine.event_log.shape[0]:
+                raise RuntimeError("the event log is too short for the piston contacts")
+            contacts = piston_contacts(log, t0, sim.time, sim.engine.metadata()["event.tc"])
+        else:
+            contacts = r.stats["piston_collisions"]
+        out["T"][b] = np.mean(temps)
+        out["piston"][b] = contacts / n / GAS_BLOCK
+        out["pairs"][b] = r.stats["collisions"] / n / GAS_BLOCK
+        out["flux"][b] = moved / n / GAS_BLOCK
+        out["profile"][b] = np.mean(profiles, axis=0)
+    _save_record(record_path(folder, run), run, {"cpu_s": time.process_time() - c0}, **out)
+
+
 def contact_fractions(positions, radius: float) -> tuple[float, float]:
     """Fractions of the grains overlapping at least one and at least two others (soft spheres
     in contact; hard spheres only touch at a collision instant)."""
@@ -201,7 +265,7 @@ def contact_fractions(positions, radius: float) -> tuple[float, float]:
 
 def _work(run: MapRun, folder: str) -> tuple[str, float]:
     t0 = time.perf_counter()
-    (_cell_run if run.kind == "cell" else _onset_run)(run, Path(folder))
+    {"cell": _cell_run, "gas": _gas_run, "onset": _onset_run}[run.kind](run, Path(folder))
     return run.name, time.perf_counter() - t0
 
 

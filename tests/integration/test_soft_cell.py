@@ -1,19 +1,19 @@
 """The soft engine behind Simulation, and the driven cell: soft against event-driven.
 
-Fast tier: the engine protocol (same Run, same stats keys, the clock lands on period
-boundaries, state round trip, the Verlet list against plain per-step cell lists).
-Slow tier: the paper cell with a few hundred grains for tens of periods: granular
-temperature, piston collision rate, density profile along z, compartment flux, with error
-bars from blocks of periods and several seeds, smooth and with friction (mapped beta0).
+The engine protocol (same Run, same stats keys, the clock lands on period boundaries, state
+round trip, the Verlet list against plain per-step cell lists, threads). The driven gas, soft
+against event-driven, is the paper check ``soft_gas``: its quick mode runs in the slow tier
+here, its pieces in the fast one.
 """
-import math
-
 import numpy as np
 import pytest
 
 import edmd
 from edmd import physics as ph
 from edmd.engines.soft.engine import SoftEngine
+from paper_checks import soft_gas
+from paper_checks._common import Context
+from paper_checks._map_runs import piston_contacts
 
 CELL = edmd.SpaceGrainsCell()
 
@@ -82,155 +82,6 @@ def test_box_positions_are_folded():
 
 
 # -- the driven cell --------------------------------------------------------------------------------
-N_DRIVEN = 250
-WARMUP, MEASURE, BLOCK = 5, 20, 5          # periods
-Z_BINS = np.linspace(-CELL.piston_distance / 2, CELL.piston_distance / 2, 11)
-
-
-def piston_contacts(log, t0, t1, tc):
-    """Distinct grain-piston contacts in (t0, t1] from an event-engine log: hits of a grain on
-    a piston less than ``tc`` after its previous hit on it are left out. Those are the TC rule's
-    chatter of a grain resting on the accelerating piston (elastic re-hits just under t_c
-    apart, 5.5 % of the hits in this cell, none closer than t_c / 2), one sustained contact of
-    the soft model."""
-    p = log[log[:, 1] == ph.EV_PISTON]
-    order = np.lexsort((p[:, 0], p[:, 3], p[:, 2]))
-    t, key = p[order, 0], p[order, 2] * 2 + p[order, 3]
-    repeat = np.zeros(len(t), bool)
-    repeat[1:] = (key[1:] == key[:-1]) & (np.diff(t) < tc)
-    inside = (t > t0) & (t <= t1)
-    return int(np.sum(inside & ~repeat))
-
-
-def driven_observables(engine, seed, grains, engine_options=None):
-    """Per-block observables of one driven run after a warm-up.
-
-    Returns a dict of arrays with one row per block of BLOCK periods: T [J] (translational
-    granular temperature at phase 0), piston contacts per grain per period (event engine:
-    :func:`piston_contacts`), grain-grain collisions per grain per period, the density profile
-    along z at phase 0 (fractions in 10 bins between the mean piston positions), and the
-    compartment flux (grains that changed compartment per grain per period).
-    """
-    if engine == "event":
-        # about 3 logged events per grain and period; the assertion below guards the size
-        engine_options = {**(engine_options or {}), "log_size": 20 * grains.n_grains * (
-            WARMUP + MEASURE)}
-    sim = edmd.Simulation(CELL, grains, seed=seed, engine=engine, engine_options=engine_options)
-    sim.run(WARMUP)
-    out = {"T": [], "piston": [], "pairs": [], "flux": [], "profile": []}
-    n = grains.n_grains
-    for _ in range(MEASURE // BLOCK):
-        temps, profiles = [], []
-
-        def sample(s, _k):
-            v = s.velocities
-            temps.append(s.grains.mass * float(np.mean(np.sum(v * v, axis=1))) / 3)
-            profiles.append(np.histogram(s.positions[:, 2], Z_BINS)[0] / n)
-
-        t0 = sim.time
-        run = sim.run(BLOCK, callback=sample)
-        off = run.transitions.sum() - np.trace(run.transitions, axis1=1, axis2=2).sum()
-        if engine == "event":
-            log = sim.engine.logged_events
-            assert len(log) < sim.engine.event_log.shape[0], "event log too short"
-            contacts = piston_contacts(log, t0, sim.time, sim.engine.metadata()["event.tc"])
-        else:
-            contacts = run.stats["piston_collisions"]
-        out["T"].append(np.mean(temps))
-        out["piston"].append(contacts / n / BLOCK)
-        out["pairs"].append(run.stats["collisions"] / n / BLOCK)
-        out["flux"].append(off / n / BLOCK)
-        out["profile"].append(np.mean(profiles, axis=0))
-    return {k: np.array(v) for k, v in out.items()}
-
-
-def pooled(runs):
-    """Mean and standard error over all blocks of all runs. Blocks of one run are nearly
-    independent: over 400 event-engine seeds the variance of the seed means is 1.19 x (block
-    variance / 4) for T and 0.9-1.05 x for the profile bins."""
-    res = {}
-    for key in runs[0]:
-        blocks = np.concatenate([r[key] for r in runs])
-        res[key] = (blocks.mean(axis=0), blocks.std(axis=0, ddof=1) / math.sqrt(len(blocks)))
-    return res
-
-
-def compare_driven(grains_soft, grains_hard, soft_seeds, hard_seeds, label, soft_options=None):
-    soft = pooled([driven_observables("soft", s, grains_soft, soft_options) for s in soft_seeds])
-    hard = pooled([driven_observables("event", s, grains_hard) for s in hard_seeds])
-    print(f"\n{label}: N = {N_DRIVEN}, {MEASURE} periods after {WARMUP}, blocks of {BLOCK}; "
-          f"soft seeds {list(soft_seeds)}, event seeds {list(hard_seeds)}")
-    z = {}
-    for key in ("T", "piston", "pairs", "flux"):
-        (ms, es), (mh, eh) = soft[key], hard[key]
-        z[key] = (ms - mh) / math.hypot(es, eh)
-        print(f"  {key:7s} soft {ms:.4g} +- {es:.2g}   event {mh:.4g} +- {eh:.2g}   "
-              f"soft/event - 1 = {ms / mh - 1:+.3f}   z = {z[key]:+.2f}")
-    (ps, pes), (ph_, peh) = soft["profile"], hard["profile"]
-    zp = (ps - ph_) / np.hypot(pes, peh)
-    chi2 = float(np.sum(zp**2))
-    print(f"  profile soft  {ps.round(4).tolist()}\n  profile event {ph_.round(4).tolist()}\n"
-          f"  profile z {zp.round(2).tolist()}  chi2 = {chi2:.1f} for {len(zp)} bins")
-    return soft, hard, z, chi2
-
-
-# Seeds: the seed-to-seed spread of T is 1.8 %, so two soft seeds are not enough (seeds 1
-# and 2 happen to run 2.6 % and 5 % hot, and made an earlier version of these tests report a
-# 4.7 % excess at the paper's stiffness; 12 soft seeds against 400 event seeds give +0.8 +- 0.6 %).
-SOFT_SEEDS = range(1, 9)
-EVENT_SEEDS = range(1, 49)
-
-
-@pytest.mark.slow
-def test_driven_cell_smooth():
-    """The paper's stiffness. Asserted: T, piston contacts, grain-grain collisions and the
-    compartment flux within z < 3.5; measured: +0.7 % (z = 1.0), +1.1 % (1.7), +1.6 % (2.0),
-    +1.7 % (2.5). Printed, not asserted (a finding): the density profile, chi2 = 21.4 for 10
-    bins here; with 12 soft seeds (against 400 event seeds) the soft gas has about 3.5 % fewer
-    grains in the centre, chi2 = 30.8, which event-against-event splits of the same sizes
-    exceed in 2 % of the cases. With k_n x 4 all of it agrees (next test)."""
-    grains = edmd.Grains(n_grains=N_DRIVEN)
-    soft, hard, z, chi2 = compare_driven(grains, grains, SOFT_SEEDS, EVENT_SEEDS, "smooth")
-    for key in ("T", "piston", "pairs", "flux"):
-        assert abs(z[key]) < 3.5, key
-    print(f"  finding: profile chi2 = {chi2:.1f} for {len(Z_BINS) - 1} bins at the paper's "
-          "stiffness")
-
-
-@pytest.mark.slow
-def test_driven_cell_stiffer_soft_contact_approaches_hard_spheres():
-    """With k_n x 4 (overlap R/100 at twice the impact speed) the soft gas is the hard one in
-    every observable, the density profile included; measured: T -0.6 % (z = -0.9), piston
-    contacts -1.9 % (-2.7), grain-grain collisions -0.1 % (-0.1), flux -0.5 % (-0.8), profile
-    chi2 = 14.1 for 10 bins (12 soft seeds against 400 event seeds: 21.0, exceeded by 9 % of
-    event-against-event splits)."""
-    grains = edmd.Grains(n_grains=N_DRIVEN)
-    soft, hard, z, chi2 = compare_driven(grains, grains, SOFT_SEEDS, EVENT_SEEDS,
-                                         "smooth, soft k_n x 4",
-                                         {"impact_speed": 2 * CELL.impact_speed})
-    for key in ("T", "piston", "pairs", "flux"):
-        assert abs(z[key]) < 3.5, key
-    assert chi2 < 3 * (len(Z_BINS) - 1)
-
-
-@pytest.mark.slow
-def test_driven_cell_with_friction():
-    """mu = 0.3; the hard engine gets the soft contact's sticking limit as beta0 (about 0).
-    Measured (4 soft seeds): T +0.8 % (z = 0.4), piston contacts +1.4 % (0.8), flux -0.3 %
-    (-0.1), grain-grain collisions +1.8 % (1.6), profile chi2 = 6.2 for 10 bins."""
-    probe = SoftEngine(CELL, edmd.Grains(n_grains=1, friction=0.3), [[5e-3, 5e-3, 0.0]],
-                       [[0.0, 0.0, 0.0]])
-    beta0_pair, beta0_wall = probe.sticking_restitution
-    print(f"\nmapped beta0: pairs {beta0_pair:.2e}, walls {beta0_wall:.2e} (hard engine: pairs')")
-    soft_grains = edmd.Grains(n_grains=N_DRIVEN, friction=0.3)
-    hard_grains = edmd.Grains(n_grains=N_DRIVEN, friction=0.3, tangential_restitution=beta0_pair)
-    soft, hard, z, chi2 = compare_driven(soft_grains, hard_grains, range(1, 5), EVENT_SEEDS,
-                                         "friction mu = 0.3")
-    for key in ("T", "piston", "flux"):
-        assert abs(z[key]) < 3.5, key
-    assert chi2 < 3 * (len(Z_BINS) - 1)
-
-
 THREADS = """
 import json, sys
 import numpy as np
@@ -276,3 +127,57 @@ def test_threads_out_of_range_are_refused():
         with pytest.raises(edmd.params.ParameterError, match=f"threads={bad!r} must be an integer in"):
             edmd.Simulation(edmd.SpaceGrainsCell(), grains, seed=3, engine="soft",
                             engine_options={"threads": bad})
+
+
+# -- the driven gas, soft against event-driven (paper_checks soft_gas) ---------------------------
+def test_piston_contacts_group_the_tc_chatter():
+    """A grain's re-hits on the same piston less than t_c apart are one contact (the soft
+    model's sustained contact); other grains, the other piston and later hits count."""
+    tc = 1e-4
+    rows = [(0.10, 1, 0), (0.10 + 0.8 * tc, 1, 0), (0.10 + 1.6 * tc, 1, 0), (0.30, 1, 0),
+            (0.10 + 0.5 * tc, 1, 1), (0.15, 2, 0)]
+    log = np.array([(t, ph.EV_PISTON, g, c) for t, g, c in rows]
+                   + [(0.2, ph.EV_PAIR, 1, 2), (0.25, ph.EV_WALL, 1, 0)], float)
+    assert piston_contacts(log, 0.0, 1.0, tc) == 4
+    assert piston_contacts(log, 0.2, 1.0, tc) == 1
+    assert piston_contacts(log[::-1], 0.0, 1.0, tc) == 4         # the log's order does not matter
+
+
+def test_gas_comparison_in_standard_errors():
+    rng = np.random.default_rng(1)
+
+    def records(shift):
+        return [{**{k: rng.normal(1.0 + shift, 0.1, 4) for k in soft_gas.OBSERVABLES},
+                 "profile": rng.normal(0.1, 0.01, (4, 10))} for _ in range(50)]
+    event = soft_gas.pooled(records(0.0))
+    z, zp, chi2 = soft_gas.compare(soft_gas.pooled(records(0.0)), event)
+    assert max(abs(v) for v in z.values()) < 4 and chi2 < 40
+    z, _, _ = soft_gas.compare(soft_gas.pooled(records(0.05)), event)   # 5 % hot: 7 sigma
+    assert min(z.values()) > 4
+
+
+def test_gas_plan_gives_each_variant_its_soft_runs_and_shares_equal_event_runs():
+    runs = soft_gas.plan(quick=True)
+    soft = [r.name for by in runs.values() for r in by["soft"]]
+    assert len(set(soft)) == 3 * 2
+    assert runs["smooth"]["event"] == runs["soft k_n x 4"]["event"]   # k_n is the soft model's
+    assert len({r.name for by in runs.values() for r in by["event"]}) == 2 * 16
+    rough = runs["friction mu = 0.3"]
+    assert rough["event"][0].params["tangential_restitution"] == pytest.approx(0.0, abs=1e-3)
+    assert "tangential_restitution" not in rough["soft"][0].params
+    stiff = dict(runs["soft k_n x 4"]["soft"][0].params["engine_options"])
+    assert stiff["impact_speed"] == pytest.approx(2 * CELL.impact_speed)
+
+
+@pytest.mark.slow
+def test_driven_gas_quick_check(tmp_path):
+    """``paper_checks soft_gas --quick``: the paper's cell with 250 grains, 25 periods, three
+    variants, 2 soft against 16 event seeds: every run on record, every observable within
+    3.5 standard errors, the profile's chi2 below 3 per bin with k_n x 4 and with friction
+    (the full mode's criteria; the full mode's numbers are in its docstring and the README)."""
+    rows = soft_gas.run(Context(out=tmp_path, quick=True, jobs=2))
+    for row in rows:
+        print(row.line())
+    assert len(rows) == 1 + 3 * 5
+    assert [row.line() for row in rows if not row.passed] == []
+    assert (tmp_path / "soft_gas_profiles.png").stat().st_size > 10_000

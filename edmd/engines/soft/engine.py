@@ -53,9 +53,9 @@ from . import kernel as k
 
 #: Default number of time steps per (pair) contact duration.
 STEPS_PER_CONTACT = 50
-#: Grains from which the engine uses all cores by default: a step's parallel loops cost about
-#: 7 us each to start on the 2-core test machine, against 28 us per step at N = 1000 (two
-#: threads ran at 0.52 times one thread's speed there, and at 1.20 times at N = 4200).
+#: Grains from which the engine uses all cores by default: a step's two parallel loops cost
+#: about 7 us each to start on the 2-core test machine; two threads ran 0.96-1.20 times as
+#: fast as one at N = 1000, 1.39-1.45 times at N = 4200 (``benchmarks/bench_soft.py``).
 PARALLEL_FROM = 3000
 #: Default sticking relaxation time of the tangential force, in pair contact durations.
 TANGENTIAL_RELAXATION = 0.1

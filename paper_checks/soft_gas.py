@@ -21,7 +21,8 @@ limit as beta0 (about 0). Seeds: the seed-to-seed spread of T is 1.8 %, so two s
 not a measurement (seeds 1 and 2 happen to run 2.6 % and 5 % hot, and made a first version
 report a 4.7 % excess at the paper's stiffness; 12 soft seeds against 400 event seeds give
 +0.8 +- 0.6 %). The full mode runs 8 soft seeds (4 with friction) against 48 event seeds; the
-quick mode (the slow test tier) 2 against 16: the same z criteria, less power. The grains
+quick mode (the slow test tier) 4 against 16, without the stiffer variant: the same criteria,
+less power. The grains
 are the variants' own: the command line's grain options do not apply.
 """
 from __future__ import annotations
@@ -37,11 +38,14 @@ from ._map_runs import GAS_BINS, MapRun, compute, load_record
 
 N_GAS = 250
 PERIODS = 25
-#: Variant -> (grain parameters of both engines, soft options, soft seeds (full, quick)).
+#: Variant -> (grain parameters of both engines, soft options, soft seeds (full, quick)). The
+#: quick mode's 4 soft seeds against 16 event seeds: event-against-event splits of those sizes
+#: (400 seeds) pass |z| < 3.5 in 99.4 % and chi2 < 30 in 99.7 % of the cases, 2 soft seeds in
+#: 97.7 % and 98.1 %; the 4 x stiffer contact (twice the steps) runs in the full mode only.
 VARIANTS = {
-    "smooth": ({}, {}, (8, 2)),
-    "soft k_n x 4": ({}, {"impact_speed": 2 * SpaceGrainsCell().impact_speed}, (8, 2)),
-    "friction mu = 0.3": ({"friction": 0.3}, {}, (4, 2)),
+    "smooth": ({}, {}, (8, 4)),
+    "soft k_n x 4": ({}, {"impact_speed": 2 * SpaceGrainsCell().impact_speed}, (8, 0)),
+    "friction mu = 0.3": ({"friction": 0.3}, {}, (4, 4)),
 }
 EVENT_SEEDS = (48, 16)
 OBSERVABLES = ("T", "piston", "pairs", "flux")
@@ -71,6 +75,8 @@ def plan(quick: bool) -> dict:
     mode = 1 if quick else 0
     out = {}
     for variant, (_, options, soft_seeds) in VARIANTS.items():
+        if not soft_seeds[mode]:
+            continue
         out[variant] = {}
         for engine, seeds in (("soft", soft_seeds[mode]), ("event", EVENT_SEEDS[mode])):
             params = {**PAPER_CELL, **_grains(variant, engine), "n_grains": N_GAS}
@@ -106,7 +112,9 @@ def run(ctx: Context) -> list:
     """Compute what is missing, then compare the engines per variant (rows, one figure)."""
     folder = ctx.run_dir("soft_gas")
     runs = plan(ctx.quick)
-    every = [r for by_engine in runs.values() for rs in by_engine.values() for r in rs]
+    # (the event runs of the smooth and the stiffer variant are the same runs)
+    every = list(dict.fromkeys(r for by_engine in runs.values() for rs in by_engine.values()
+                               for r in rs))
     failed = compute(every, folder, jobs=ctx.jobs, label="soft_gas")["failed"]
     records = {r: load_record(folder, r) for r in every}
     done = [r for r, rec in records.items() if rec is not None]

@@ -157,11 +157,12 @@ def test_gas_comparison_in_standard_errors():
 
 
 def test_gas_plan_gives_each_variant_its_soft_runs_and_shares_equal_event_runs():
-    runs = soft_gas.plan(quick=True)
+    runs = soft_gas.plan(quick=False)
     soft = [r.name for by in runs.values() for r in by["soft"]]
-    assert len(set(soft)) == 3 * 2
+    assert len(set(soft)) == 8 + 8 + 4
     assert runs["smooth"]["event"] == runs["soft k_n x 4"]["event"]   # k_n is the soft model's
-    assert len({r.name for by in runs.values() for r in by["event"]}) == 2 * 16
+    assert len({r.name for by in runs.values() for r in by["event"]}) == 2 * 48
+    assert list(soft_gas.plan(quick=True)) == ["smooth", "friction mu = 0.3"]
     rough = runs["friction mu = 0.3"]
     assert rough["event"][0].params["tangential_restitution"] == pytest.approx(0.0, abs=1e-3)
     assert "tangential_restitution" not in rough["soft"][0].params
@@ -171,13 +172,13 @@ def test_gas_plan_gives_each_variant_its_soft_runs_and_shares_equal_event_runs()
 
 @pytest.mark.slow
 def test_driven_gas_quick_check(tmp_path):
-    """``paper_checks soft_gas --quick``: the paper's cell with 250 grains, 25 periods, three
-    variants, 2 soft against 16 event seeds: every run on record, every observable within
-    3.5 standard errors, the profile's chi2 below 3 per bin with k_n x 4 and with friction
-    (the full mode's criteria; the full mode's numbers are in its docstring and the README)."""
+    """``paper_checks soft_gas --quick``: the paper's cell with 250 grains, 25 periods, smooth
+    and rough (mu = 0.3), 4 soft against 16 event seeds: every run on record, every observable
+    within 3.5 standard errors, the rough profile's chi2 below 3 per bin (the full mode's
+    criteria; its numbers are in paper_checks/README.md)."""
     rows = soft_gas.run(Context(out=tmp_path, quick=True, jobs=2))
     for row in rows:
         print(row.line())
-    assert len(rows) == 1 + 3 * 5
+    assert len(rows) == 1 + 2 * 5
     assert [row.line() for row in rows if not row.passed] == []
     assert (tmp_path / "soft_gas_profiles.png").stat().st_size > 10_000

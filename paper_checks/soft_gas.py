@@ -163,5 +163,5 @@ def _plot(profiles: dict):
     np.atleast_1d(axes)[0].set_ylabel("fraction of the grains per bin")
     np.atleast_1d(axes)[0].legend(fontsize=8)
     fig.suptitle(f"The driven gas, N = {N_GAS}, phase 0: event engine against soft spheres",
-                 fontsize=10)
+                 fontsize=10, y=1.03)
     return fig

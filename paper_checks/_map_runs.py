@@ -1,7 +1,7 @@
 """The runs of the calibration map and of the engine cross-checks, each kept as a small ``.npz``
 record the moment it ends.
 
-Three kinds of run, both of plain SI parameters (``engine`` among them: event-driven unless
+Three kinds of run, all of plain SI parameters (``engine`` among them: event-driven unless
 ``"soft"``):
 
 - ``cell``: the paper's 2 x 2 cell from a uniform start, recorded through ``edmd.sweep``'s

@@ -14,7 +14,9 @@ Three kinds of run, all of plain SI parameters (``engine`` among them: event-dri
 - ``onset``: one compartment (no partitions), sampled at the four phases 0, pi/2, pi, 3 pi/2
   of every period: the KS statistic D and the centre of mass of the heights between the
   pistons, the histogram of those heights, the summed squared speeds and velocities in each
-  height bin (per block of ``KE_BLOCK`` periods), the fractions of grains overlapping one and two others, so
+  height bin (per block of ``KE_BLOCK`` periods, even and odd periods apart: a slab bouncing
+  with period 2 T is there in one and not the other), the fractions of grains overlapping one
+  and two others, so
   that any clustering criterion can be computed afterwards from the profiles, and the
   engine's cumulative counts (``Engine.stats``, named in the record) after each period. Short
   runs: an interrupted one starts again.
@@ -41,7 +43,8 @@ from edmd.sweep import process_pool
 PROFILE_BINS = 25
 #: Sampling phases of the onset runs (fractions of a period); index 0 is phase 0 (the period end).
 PHASES = (0.0, 0.25, 0.5, 0.75)
-#: Periods per block of the summed squared speeds per height bin (``v2_sum`` [m^2/s^2]).
+#: Periods per block of the summed squared speeds and velocities per height bin (``v2_sum``
+#: [m^2/s^2], ``v_sum`` [m/s], shaped (block, parity of the period, phase, bin[, axis])).
 KE_BLOCK = 10
 #: The gas runs: warm-up periods, periods per block, bins of the profile between the pistons.
 GAS_WARMUP, GAS_BLOCK, GAS_BINS = 5, 5, 10
@@ -167,7 +170,7 @@ def _onset_run(run: MapRun, folder: Path) -> None:
     D = np.empty((P, Q), np.float32)
     zc = np.empty((P, Q), np.float32)
     hist = np.empty((P, Q, B), np.int16)
-    ke = np.zeros(((P + KE_BLOCK - 1) // KE_BLOCK, Q, B))
+    ke = np.zeros(((P + KE_BLOCK - 1) // KE_BLOCK, 2, Q, B))
     vs = np.zeros(ke.shape + (3,))
     names = tuple(sim.engine.stats)       # the engines' common counts
     counters = np.empty((P, len(names)), np.int64)
@@ -184,9 +187,9 @@ def _onset_run(run: MapRun, folder: Path) -> None:
             hist[k, q] = np.bincount(b, minlength=B)
             vel = sim.velocities
             v2 = (vel ** 2).sum(axis=1)
-            ke[k // KE_BLOCK, q] += np.bincount(b, weights=v2, minlength=B)
+            ke[k // KE_BLOCK, k % 2, q] += np.bincount(b, weights=v2, minlength=B)
             for d in range(3):
-                vs[k // KE_BLOCK, q, :, d] += np.bincount(b, weights=vel[:, d], minlength=B)
+                vs[k // KE_BLOCK, k % 2, q, :, d] += np.bincount(b, weights=vel[:, d], minlength=B)
             contacts[k, q] = contact_fractions(pos, sim.grains.radius)
         stats = sim.engine.stats
         counters[k] = [stats[name] for name in names]

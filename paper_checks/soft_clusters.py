@@ -166,6 +166,28 @@ def bounce_period(mean_height) -> tuple[float, float, float]:
     return float(1.0 / freq[k]), float(power[k] / power[1:].sum()), float(series.std())
 
 
+def gas_heat(hist, v2_sum, v_sum, start: int, mask) -> float:
+    """Mean squared velocity fluctuation per axis [m^2/s^2] of the grains in the (phase, bin)
+    cells where ``mask`` (Q, B) holds, from period ``start`` (a multiple of KE_BLOCK) on, from
+    an onset record's counts ``hist`` (P, Q, B) and sums (block, parity, Q, B[, 3]). The
+    fluctuation is about each cell's mean velocity in its block and parity of the period (the
+    flow of a piston or of a slab bouncing with period 2 T is not heat), with one degree of
+    freedom per axis and cell spent on that mean. Records made before the parities were kept
+    apart (sums of shape (block, Q, B[, 3])) take each block as one class of periods."""
+    v2, vs = np.asarray(v2_sum, dtype=float), np.asarray(v_sum, dtype=float)
+    if v2.ndim == 3:
+        v2, vs = v2[:, None], vs[:, None]
+    blocks, parities = v2.shape[:2]
+    k = np.arange(len(hist))
+    n = np.zeros((blocks * parities,) + hist.shape[1:])
+    np.add.at(n, k // KE_BLOCK * parities + k % parities, hist)
+    n = n.reshape(v2.shape)[start // KE_BLOCK:]
+    v2, vs = v2[start // KE_BLOCK:], vs[start // KE_BLOCK:]
+    heat = (v2 - np.where(n > 0, (vs ** 2).sum(axis=-1) / np.maximum(n, 1), 0.0)).sum(axis=(0, 1))
+    dof = 3 * np.maximum(n - 1, 0).sum(axis=(0, 1))
+    return float(heat[mask].sum() / dof[mask].sum()) if dof[mask].sum() else math.nan
+
+
 def state_summary(run: MapRun, rec: dict) -> dict:
     """Profiles, bounce period, gas temperature and contact statistics of one onset record
     (last two thirds of the run)."""
@@ -178,18 +200,11 @@ def state_summary(run: MapRun, rec: dict) -> dict:
     u = (np.arange(B) + 0.5) / B
     centre = (profile * u).sum(axis=1) / B
     width = np.sqrt((profile * (u - centre[:, None]) ** 2).sum(axis=1) / B)
-    # the summed squared speeds and velocities come per block of KE_BLOCK periods: whole
-    # blocks of the tail; the temperature is that of the fluctuations about each bin's mean
-    # velocity at its phase (a bouncing slab's or a piston's flow is not heat)
-    b0 = -(-(P // 3) // KE_BLOCK)
-    n_in = hist[b0 * KE_BLOCK:].sum(axis=0)
-    v2 = np.asarray(rec["v2_sum"], dtype=float)[b0:].sum(axis=0)
-    flow = (np.asarray(rec["v_sum"], dtype=float)[b0:] ** 2).sum(axis=-1)   # |sum v|^2 per block
-    block_n = np.add.reduceat(hist, np.arange(0, P, KE_BLOCK), axis=0)[b0:]    # grains per block
-    heat = v2 - np.where(block_n > 0, flow / np.maximum(block_n, 1), 0.0).sum(axis=0)
-    scale = (p["amplitude"] * 2 * math.pi * p["frequency"]) ** 2
+    # the sums of speeds come per block of KE_BLOCK periods: the tail's whole blocks
     dilute = profile < 0.5                                       # below half the mean density
-    t_gas = heat[dilute].sum() / (3 * n_in[dilute].sum()) / scale if n_in[dilute].sum() else math.nan
+    start = -(-(P // 3) // KE_BLOCK) * KE_BLOCK
+    heat = gas_heat(hist, rec["v2_sum"], rec["v_sum"], start, dilute)
+    t_gas = heat / (p["amplitude"] * 2 * math.pi * p["frequency"]) ** 2
     names = rec["stats"]["counter_names"]
     c = np.asarray(rec["counters"], dtype=float)
     d = c[-1] - c[P // 3 - 1]                                    # over the tail
@@ -266,7 +281,8 @@ def run(ctx: Context) -> list:
         for name, g in _cluster_points(grains).items():
             rows += _cluster_rows(g, states[name], onsets[name], len(seeds))
     cells = {r: rec for r, rec in records.items() if r.kind == "cell"}
-    rows += _cell_rows(cells, len(seeds))
+    rows += _cell_rows(cells, *((QUICK_CELL_N, QUICK_CELL_PERIODS) if ctx.quick
+                                else (CELL_N, CELL_PERIODS)), len(seeds))
     onset_names = list(scans) if ctx.quick else list(_onset_points(grains))
     cluster_names = list(scans) if ctx.quick else list(_cluster_points(grains))
     ctx.save(_plot_onsets({n: {"event": scan_states[n].get("event", []),
@@ -387,7 +403,8 @@ def _cluster_rows(g, states: dict, event_onset: float, seeds: int) -> list:
                    f"event {mean(ev, 'centre_std'):.3f}"),
         Check("soft_clusters", f"clustered state, {label}: granular temperature of the gas "
               "around the cluster [(A omega)^2], soft / event",
-              mean(so, "gas_temperature") / mean(ev, "gas_temperature"), 1.0, "info", "INFO",
+              mean(so, "gas_temperature") / mean(ev, "gas_temperature")
+              if mean(ev, "gas_temperature") else math.nan, 1.0, "info", "INFO",
               note=f"soft {mean(so, 'gas_temperature'):.4f}, event {mean(ev, 'gas_temperature'):.4f} "
                    "(velocity fluctuations in the height bins below half the mean density, last "
                    "two thirds)"),
@@ -399,17 +416,17 @@ def _cluster_rows(g, states: dict, event_onset: float, seeds: int) -> list:
     ]
 
 
-def _cell_rows(cells: dict, seeds: int) -> list:
+def _cell_rows(cells: dict, ns, periods: int, seeds: int) -> list:
+    """Regimes and shares of the four-compartment runs planned at each N of ``ns``."""
     rows = []
-    for n in sorted({r.n_grains for r in cells}):
+    for n in ns:
         res = {e: [(r.seed, np.sort(final_shares({"fillings": rec["fillings"].astype(np.int64)}))[::-1])
                    for r, rec in sorted(cells.items(), key=lambda x: x[0].seed)
                    if r.n_grains == n and r.engine == e] for e in ("event", "soft")}
         kinds = {e: [regime(s) for _, s in v] for e, v in res.items()}
         done = all(len(kinds[e]) == seeds for e in kinds)
         same = done and len(set(kinds["event"] + kinds["soft"])) == 1
-        periods = {r.n_periods for r in cells if r.n_grains == n}
-        rows.append(Check("soft_clusters", f"four compartments, N = {n}, {max(periods)} periods: "
+        rows.append(Check("soft_clusters", f"four compartments, N = {n}, {periods} periods: "
                           "regime soft (event)", ", ".join(kinds["soft"]) or "not run yet",
                           ", ".join(kinds["event"]), "the same",
                           verdict(same, known_difference=True) if done else "INFO",

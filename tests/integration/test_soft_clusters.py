@@ -59,6 +59,72 @@ def test_bounce_period_of_a_slab_and_of_the_driven_gas():
     assert sc.bounce_period(0.01 * noise)[1] < 0.05           # a wandering centre: no period
 
 
+def test_gas_heat_is_the_fluctuation_about_each_parity_s_flow():
+    """Unit variance about a slab's flow reversed every period, one grain per (period, phase,
+    bin): the flow is taken out per parity of the period and one degree of freedom per axis
+    and cell is spent on it (n = 5 per cell: the plain mean square would give 0.8)."""
+    rng = np.random.default_rng(3)
+    P, Q, B, block = 200, 4, 5, sc.KE_BLOCK
+    hist = np.ones((P, Q, B), np.int16)
+    v2, vs = np.zeros((P // block, 2, Q, B)), np.zeros((P // block, 2, Q, B, 3))
+    for k in range(P):
+        v = np.array([0.0, 0.0, 3.0 * (-1) ** k]) + rng.normal(size=(Q, B, 3))
+        v2[k // block, k % 2] += (v ** 2).sum(axis=-1)
+        vs[k // block, k % 2] += v
+    everywhere = np.ones((Q, B), bool)
+    assert sc.gas_heat(hist, v2, vs, 70, everywhere) == pytest.approx(1.0, abs=0.06)
+    merged = sc.gas_heat(hist, v2.sum(axis=1), vs.sum(axis=1), 70, everywhere)
+    # the flow counted as heat: 9 per sample in z over 3 (n - 1) degrees of freedom, n = 10
+    assert merged == pytest.approx(1.0 + 9.0 * 10 / (3 * 9), rel=0.05)
+    assert np.isnan(sc.gas_heat(hist, v2, vs, 70, np.zeros((Q, B), bool)))
+
+
+def _states(engine_states):
+    """{engine: [state]} from {engine: {(n, seed): clustered}}."""
+    return {e: [{"n": n, "seed": s, "D_tail": 0.25 if c else 0.18, "clustered": c,
+                 "state": "resting cluster" if c else "gas"} for (n, s), c in runs.items()]
+            for e, runs in engine_states.items()}
+
+
+def test_onset_rows_pass_on_the_same_bracket_differ_on_another_wait_for_missing_runs():
+    grains = {"restitution": 0.85, "friction": 0.3, "tangential_restitution": 0.35}
+    event = {(n, s): n > 300 for n in (200, 300, 450, 600) for s in (1, 2)}
+    same = sc._onset_rows(grains, _states({"event": event, "soft": event}), 375.0, 8)
+    assert same[0].status == "PASS" and "375 [300, 450]" in same[0].ours
+    later = {**event, (450, 1): False, (450, 2): False}              # soft onset at 525
+    other = sc._onset_rows(grains, _states({"event": event, "soft": later}), 375.0, 8)
+    assert other[0].status == "DIFFERS" and "525 [450, 600]" in other[0].ours
+    part = {k: v for k, v in event.items() if k[0] != 200}
+    partial = sc._onset_rows(grains, _states({"event": event, "soft": part}), 375.0, 8)
+    assert partial[0].status == "INFO" and "6 of 8" in partial[0].note
+    assert len(partial) == 1 + 3                                     # D at each N run by both
+    assert sc._onset_rows(grains, {}, float("nan"), 8)[0].status == "INFO"
+
+
+def test_cluster_rows_compare_the_states_and_wait_for_both_seeds():
+    grains = {"restitution": 0.85, "friction": 0.0, "tangential_restitution": 0.35}
+    B = 25
+    profile = np.ones((4, B))
+
+    def state(engine, seed, kind, t_gas):
+        return {"n": 1600, "seed": seed, "engine": engine, "state": kind, "D_tail": 0.3,
+                "piston_per_grain": 0.1, "profile": profile, "centre": np.full(4, 0.5),
+                "width": np.full(4, 0.29), "bounce_period": 2.0, "bounce_share": 0.9,
+                "centre_std": 0.1, "gas_temperature": t_gas, "tc_fraction": 0.01,
+                "multi_contact": 0.001, "touching": 0.01}
+    ev = [state("event", s, "bouncing slab", 0.02) for s in (1, 2)]
+    so = [state("soft", s, "bouncing slab", 0.03) for s in (1, 2)]
+    rows = sc._cluster_rows(grains, {"event": ev, "soft": so}, 700.0, 2)
+    assert rows[0].status == "PASS" and rows[1].ours == 0.0
+    assert rows[3].ours == pytest.approx(1.5)                       # gas temperature soft / event
+    mixed = so[:1] + [state("soft", 2, "resting cluster", 0.03)]
+    assert sc._cluster_rows(grains, {"event": ev, "soft": mixed}, 700.0, 2)[0].status == "DIFFERS"
+    one = sc._cluster_rows(grains, {"event": ev, "soft": so[:1]}, 700.0, 2)
+    assert len(one) == 1 and one[0].status == "INFO"
+    cells = sc._cell_rows({}, (2800, 4200), 300, 2)
+    assert [r.status for r in cells] == ["INFO", "INFO"] and "not run yet" in cells[0].ours
+
+
 @pytest.mark.slow
 def test_quick_cross_check(tmp_path):
     """Both engines in one compartment and in the cell (a few periods): records, rows, figures;

@@ -210,12 +210,14 @@ class Simulation:
         if abs(self.time - k * period) > 1e-9 * period:
             raise ParameterError(f"stop_drive needs a period boundary (time={self.time} s)")
         self.container = dataclasses.replace(self.container, drive_stop=k * period)
-        self._rebuild_engine()
+        self.restore(self.engine.state())
 
-    def _rebuild_engine(self) -> None:
-        """Rebuild the engine from its own :meth:`state` (keeping its counters)."""
-        counters = self.engine.counters.copy()
-        self.engine = type(self.engine)(self.container, self.grains, **self.engine.state(),
+    def restore(self, state: dict, counters=None) -> None:
+        """Rebuild the engine from ``state`` (a dict of ``engine.state()``) and its cumulative
+        ``counters`` (default: the present ones). ``restore(engine.state())`` is what a
+        checkpoint does: a run restored from a saved state goes on as the one that saved it."""
+        counters = self.engine.counters.copy() if counters is None else counters
+        self.engine = type(self.engine)(self.container, self.grains, **state,
                                         **self.engine_options)
         self.engine.counters[:] = counters
 
@@ -440,7 +442,7 @@ class _Recording:
         if self.every_period and not self.resumed:
             self._snapshot()
             self.save(samples.run(samples.times[samples.first]), complete=False)
-            self.sim._rebuild_engine()
+            self.sim.restore(self.sim.engine.state())
 
     def at_period(self, samples: _Samples, t, last: bool) -> None:
         """After each sample: a snapshot and, when due and not the last, a checkpoint."""
@@ -450,7 +452,7 @@ class _Recording:
         if not last and self.checkpoint_every and \
                 round(t / self.period) % self.checkpoint_every == 0:
             self.save(samples.run(t), complete=False)
-            self.sim._rebuild_engine()
+            self.sim.restore(self.sim.engine.state())
 
     def save(self, run: Run, complete: bool) -> None:
         """Write ``run`` and, when the clock is at its last sample, the checkpoint."""

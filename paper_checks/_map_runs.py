@@ -18,8 +18,9 @@ Three kinds of run, all of plain SI parameters (``engine`` among them: event-dri
   with period 2 T is there in one and not the other), the fractions of grains overlapping one
   and two others, so
   that any clustering criterion can be computed afterwards from the profiles, and the
-  engine's cumulative counts (``Engine.stats``, named in the record) after each period. Short
-  runs: an interrupted one starts again.
+  engine's cumulative counts (``Engine.stats``, named in the record) after each period. A
+  soft-sphere onset run checkpoints every :data:`ONSET_CHECKPOINT` periods (``<name>.partial.npz``
+  beside the records) and an interrupted one resumes there; an event-driven one starts again.
 
 A record holds the parameters it was made with (JSON) and is read only if they match, so a
 changed map never reuses a run of other parameters. A rerun skips every finished record.
@@ -48,6 +49,8 @@ PHASES = (0.0, 0.25, 0.5, 0.75)
 KE_BLOCK = 10
 #: The gas runs: warm-up periods, periods per block, bins of the profile between the pistons.
 GAS_WARMUP, GAS_BLOCK, GAS_BINS = 5, 5, 10
+#: Periods between the checkpoints of a soft-sphere onset run (an event-driven one takes seconds).
+ONSET_CHECKPOINT = 10
 #: Relative cost of a soft-sphere run against an event-driven one (load balancing only).
 SOFT_COST = 400.0
 
@@ -167,37 +170,63 @@ def _onset_run(run: MapRun, folder: Path) -> None:
     cell = sim.container
     T = cell.period
     P, Q, B = run.n_periods, len(PHASES), PROFILE_BINS
-    D = np.empty((P, Q), np.float32)
-    zc = np.empty((P, Q), np.float32)
-    hist = np.empty((P, Q, B), np.int16)
-    ke = np.zeros(((P + KE_BLOCK - 1) // KE_BLOCK, 2, Q, B))
-    vs = np.zeros(ke.shape + (3,))
     names = tuple(sim.engine.stats)       # the engines' common counts
-    counters = np.empty((P, len(names)), np.int64)
-    contacts = np.empty((P, Q, 2), np.float32)
+    blocks = (P + KE_BLOCK - 1) // KE_BLOCK
+    a = {"D": np.empty((P, Q), np.float32), "mean_height": np.empty((P, Q), np.float32),
+         "hist": np.empty((P, Q, B), np.int16), "v2_sum": np.zeros((blocks, 2, Q, B)),
+         "v_sum": np.zeros((blocks, 2, Q, B, 3)), "counters": np.empty((P, len(names)), np.int64),
+         "contacts": np.empty((P, Q, 2), np.float32)}
+    partial = Path(folder) / f"{run.name}.partial.npz"
+    start, cpu = _resume_onset(partial, run, sim, a)
+    every = ONSET_CHECKPOINT if run.engine == "soft" else 0
     t0 = time.process_time()
-    for k in range(P):
+    for k in range(start, P):
         for q in (1, 2, 3, 0):
             sim.engine.advance(k * T + (q if q else Q) * T / Q)
             pos = sim.positions
             u = np.clip(reduced_heights(pos, sim.time, cell), 0.0, 1.0 - 1e-12)
-            D[k, q] = ks_uniform_statistic(u)
-            zc[k, q] = u.mean() - 0.5
+            a["D"][k, q] = ks_uniform_statistic(u)
+            a["mean_height"][k, q] = u.mean() - 0.5
             b = (u * B).astype(np.int64)
-            hist[k, q] = np.bincount(b, minlength=B)
+            a["hist"][k, q] = np.bincount(b, minlength=B)
             vel = sim.velocities
             v2 = (vel ** 2).sum(axis=1)
-            ke[k // KE_BLOCK, k % 2, q] += np.bincount(b, weights=v2, minlength=B)
+            a["v2_sum"][k // KE_BLOCK, k % 2, q] += np.bincount(b, weights=v2, minlength=B)
             for d in range(3):
-                vs[k // KE_BLOCK, k % 2, q, :, d] += np.bincount(b, weights=vel[:, d], minlength=B)
-            contacts[k, q] = contact_fractions(pos, sim.grains.radius)
+                a["v_sum"][k // KE_BLOCK, k % 2, q, :, d] += np.bincount(b, weights=vel[:, d],
+                                                                          minlength=B)
+            a["contacts"][k, q] = contact_fractions(pos, sim.grains.radius)
         stats = sim.engine.stats
-        counters[k] = [stats[name] for name in names]
+        a["counters"][k] = [stats[name] for name in names]
+        if every and (k + 1) % every == 0 and k + 1 < P:
+            state = sim.engine.state()
+            tmp = partial.with_name(partial.name + ".tmp.npz")
+            np.savez(tmp, identity=np.array(run.identity()), done=k + 1,
+                     cpu_s=cpu + time.process_time() - t0, engine_counters=sim.engine.counters,
+                     **a, **{f"state_{key}": v for key, v in state.items()})
+            os.replace(tmp, partial)
+            sim.restore(state)            # an interrupted run and this one go on alike
     stats = {**{k: int(v) for k, v in sim.engine.stats.items() if isinstance(v, (int, np.integer))},
-             "cpu_s": time.process_time() - t0, "counter_names": list(names)}
-    _save_record(record_path(folder, run), run, stats, D=D, mean_height=zc, hist=hist,
-                 v2_sum=ke.astype(np.float32), v_sum=vs.astype(np.float32), counters=counters,
-                 contacts=contacts)
+             "cpu_s": cpu + time.process_time() - t0, "counter_names": list(names)}
+    a["v2_sum"], a["v_sum"] = a["v2_sum"].astype(np.float32), a["v_sum"].astype(np.float32)
+    _save_record(record_path(folder, run), run, stats, **a)
+    partial.unlink(missing_ok=True)
+
+
+def _resume_onset(partial: Path, run: MapRun, sim, arrays: dict) -> tuple[int, float]:
+    """(periods done, CPU seconds spent) of the checkpoint of an interrupted onset run,
+    restoring ``sim`` and filling ``arrays`` from it; (0, 0) without one of this run."""
+    if not partial.exists():
+        return 0, 0.0
+    with np.load(partial) as saved:
+        if str(saved["identity"]) != run.identity():
+            return 0, 0.0
+        for key, arr in arrays.items():
+            arr[...] = saved[key]
+        state = {key[6:]: (saved[key].item() if saved[key].ndim == 0 else saved[key])
+                 for key in saved.files if key.startswith("state_")}
+        sim.restore(state, saved["engine_counters"])
+        return int(saved["done"]), float(saved["cpu_s"])
 
 
 def piston_contacts(log, t0: float, t1: float, tc: float) -> int:

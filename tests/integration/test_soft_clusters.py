@@ -125,6 +125,36 @@ def test_cluster_rows_compare_the_states_and_wait_for_both_seeds():
     assert [r.status for r in cells] == ["INFO", "INFO"] and "not run yet" in cells[0].ours
 
 
+def test_an_interrupted_soft_onset_run_resumes_to_the_same_record(tmp_path, monkeypatch):
+    """Killed after its last checkpoint (period 4 of 5), a soft onset run resumes there and
+    writes the record of the run that was never stopped, to the last bit."""
+    import paper_checks._map_runs as mr
+    monkeypatch.setattr(mr, "ONSET_CHECKPOINT", 2)
+    grains = {"restitution": 0.85, "friction": 0.3, "tangential_restitution": 0.35}
+    run = sc._twin(sc._run("onset", sc.COMPARTMENT, grains, 20, 1, 5, 0), 1)
+    quiet = {"jobs": 1, "echo": lambda *a: None}
+    assert compute([run], tmp_path / "whole", **quiet)["made"] == 1
+    whole = mr.load_record(tmp_path / "whole", run)
+
+    def killed(*args, **kwargs):
+        raise RuntimeError("killed")
+    save = mr._save_record
+    monkeypatch.setattr(mr, "_save_record", killed)
+    assert "killed" in next(iter(compute([run], tmp_path / "cut", **quiet)["failed"].values()))
+    partial = tmp_path / "cut" / f"{run.name}.partial.npz"
+    with np.load(partial) as saved:
+        assert int(saved["done"]) == 4
+    monkeypatch.setattr(mr, "_save_record", save)
+    compute([run], tmp_path / "cut", **quiet)
+    resumed = mr.load_record(tmp_path / "cut", run)
+    assert not partial.exists()
+    for key, value in whole.items():
+        if key != "stats":
+            assert np.array_equal(resumed[key], value), key
+    assert {k: v for k, v in resumed["stats"].items() if k != "cpu_s"} == \
+        {k: v for k, v in whole["stats"].items() if k != "cpu_s"}
+
+
 @pytest.mark.slow
 def test_quick_cross_check(tmp_path):
     """Both engines in one compartment and in the cell (a few periods): records, rows, figures;

@@ -331,6 +331,23 @@ def _no_onset_row(quantity: str) -> Check:
                  "no event-engine onset on the scan grid (or its scan is not complete)", "-", "INFO")
 
 
+def threshold_crossing(states: list, threshold: float) -> float:
+    """N at which the seed-mean D_tail first reaches ``threshold``, linear in N between the two
+    grid values around it (NaN if it does not cross on the states' N): a finer measure of the
+    onset than the bracket, for comparing engines run on the same N."""
+    ns = sorted({s["n"] for s in states})
+    d = [np.mean([s["D_tail"] for s in states if s["n"] == n]) for n in ns]
+    for i in range(1, len(ns)):
+        if d[i - 1] < threshold <= d[i]:
+            return float(ns[i - 1] + (threshold - d[i - 1]) / (d[i] - d[i - 1]) * (ns[i] - ns[i - 1]))
+    return math.nan
+
+
+def _per_seed(states: list) -> list:
+    """The states split by seed, in seed order."""
+    return [[s for s in states if s["seed"] == seed] for seed in sorted({s["seed"] for s in states})]
+
+
 def _onset_rows(g, states: dict, event_onset: float, planned: int) -> list:
     """N_c1 of both engines from the same (N, seed) runs, and D at each N."""
     label = grains_text(g)
@@ -348,6 +365,19 @@ def _onset_rows(g, states: dict, event_onset: float, planned: int) -> list:
                   "the same bracket", verdict(agree, known_difference=True) if done else "INFO",
                   note=("" if done else f"soft runs on record: {len(both)} of {planned}; ")
                        + f"event engine over its whole scan: {event_onset:.0f}")]
+    cross = {e: threshold_crossing(pick[e], _threshold()) for e in pick}
+    excess = [np.mean([s["D_tail"] for s in pick["soft"] if s["n"] == n])
+              - np.mean([s["D_tail"] for s in pick["event"] if s["n"] == n])
+              for n in sorted({n for n, _ in both})]
+    if both:
+        rows.append(Check("soft_clusters", f"N where the mean D reaches {_threshold():g}, {label}: "
+                          "soft (event)", round(cross["soft"], 1), round(cross["event"], 1),
+                          "info (linear between the grid's N)", "INFO",
+                          note="each seed alone: " + "; ".join(
+                              f"{e} " + ", ".join(f"{threshold_crossing(one, _threshold()):.0f}"
+                                                  for one in _per_seed(pick[e])) for e in pick)
+                               + f"; soft D minus event D at the {len(excess)} N: "
+                               + " ".join(f"{x:+.4f}" for x in excess)))
     for n in sorted({n for n, _ in both}):
         d = {e: [s["D_tail"] for s in pick[e] if s["n"] == n] for e in pick}
         rows.append(Check("soft_clusters", f"D (last third), {label}, N = {n}: soft (event)",

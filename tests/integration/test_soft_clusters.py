@@ -97,8 +97,15 @@ def test_onset_rows_pass_on_the_same_bracket_differ_on_another_wait_for_missing_
     part = {k: v for k, v in event.items() if k[0] != 200}
     partial = sc._onset_rows(grains, _states({"event": event, "soft": part}), 375.0, 8)
     assert partial[0].status == "INFO" and "6 of 8" in partial[0].note
-    assert len(partial) == 1 + 3                                     # D at each N run by both
+    assert len(partial) == 2 + 3                          # the crossing, D at each N run by both
     assert sc._onset_rows(grains, {}, float("nan"), 8)[0].status == "INFO"
+
+
+def test_threshold_crossing_is_linear_between_the_grid_values():
+    states = [{"n": n, "seed": s, "D_tail": d + 0.002 * (s - 1.5)}
+              for n, d in ((300, 0.18), (450, 0.19), (600, 0.22)) for s in (1, 2)]
+    assert sc.threshold_crossing(states, 0.2) == pytest.approx(450 + 150 / 3)
+    assert np.isnan(sc.threshold_crossing(states, 0.3))
 
 
 def test_cluster_rows_compare_the_states_and_wait_for_both_seeds():

@@ -217,9 +217,12 @@ class Simulation:
         ``counters`` (default: the present ones). ``restore(engine.state())`` is what a
         checkpoint does: a run restored from a saved state goes on as the one that saved it."""
         counters = self.engine.counters.copy() if counters is None else counters
-        self.engine = type(self.engine)(self.container, self.grains, **state,
-                                        **self.engine_options)
-        self.engine.counters[:] = counters
+        try:
+            engine = type(self.engine)(self.container, self.grains, **state, **self.engine_options)
+        except TypeError as exc:
+            raise ParameterError(f"state does not fit engine {self.engine.name!r}: {exc}") from None
+        engine.counters[:] = counters
+        self.engine = engine
 
     # -- state -----------------------------------------------------------------------------------
     @property

@@ -47,6 +47,20 @@ def test_rebuilt_engine_follows_the_same_events():
     assert np.array_equal(sim.engine.velocities, twin.velocities)
 
 
+def test_restore_goes_on_from_a_saved_state_and_refuses_a_foreign_one():
+    sim, twin = _sim(), _sim()
+    sim.run(2)
+    state, counters = sim.engine.state(), sim.engine.counters.copy()
+    sim.run(1)
+    twin.restore(state, counters)
+    twin.run(1)
+    assert np.array_equal(sim.positions, twin.positions)
+    physical = ("collisions", "wall_collisions", "piston_collisions", "tc_collisions")
+    assert [sim.engine.stats[k] for k in physical] == [twin.engine.stats[k] for k in physical]
+    with pytest.raises(edmd.params.ParameterError, match="state does not fit engine 'event'"):
+        twin.restore({**state, "accelerations": state["velocities"]})
+
+
 def test_round_trip(straight):
     path, run = straight
     loaded = edmd.load(path)

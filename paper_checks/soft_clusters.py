@@ -417,7 +417,9 @@ def _cluster_rows(g, states: dict, event_onset: float, seeds: int) -> list:
               verdict(same_state, known_difference=True),
               note=f"D {mean(so, 'D_tail'):.3f} ({mean(ev, 'D_tail'):.3f}); piston contacts per "
                    f"grain and period {mean(so, 'piston_per_grain'):.2f} "
-                   f"({mean(ev, 'piston_per_grain'):.2f})"),
+                   f"({mean(ev, 'piston_per_grain'):.2f}, with the TC rule's re-hits)"
+                   + ("" if n >= 2 * event_onset else
+                      f"; N is below twice the event onset {event_onset:.0f} (the grid's end)")),
         Check("soft_clusters", f"clustered state, {label}: density profile, total-variation "
               "distance soft-event (largest of the four phases)", float(tv.max()), 0.0,
               "info (0 = the same profile, 1 = disjoint)", "INFO",

@@ -124,6 +124,9 @@ def test_cluster_rows_compare_the_states_and_wait_for_both_seeds():
     rows = sc._cluster_rows(grains, {"event": ev, "soft": so}, 700.0, 2)
     assert rows[0].status == "PASS" and rows[1].ours == 0.0
     assert rows[3].ours == pytest.approx(1.5)                       # gas temperature soft / event
+    assert "below twice" not in rows[0].note
+    assert "below twice the event onset 900" in sc._cluster_rows(
+        grains, {"event": ev, "soft": so}, 900.0, 2)[0].note          # 1600 < 2 x 900
     mixed = so[:1] + [state("soft", 2, "resting cluster", 0.03)]
     assert sc._cluster_rows(grains, {"event": ev, "soft": mixed}, 700.0, 2)[0].status == "DIFFERS"
     one = sc._cluster_rows(grains, {"event": ev, "soft": so[:1]}, 700.0, 2)

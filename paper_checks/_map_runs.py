@@ -138,11 +138,15 @@ def load_record(folder: Path, run: MapRun):
     return rec
 
 
-def _save_record(path: Path, run: MapRun, stats: dict, **arrays) -> None:
+def _write_npz(path: Path, run: MapRun, **arrays) -> None:
+    """``arrays`` and the run's identity into ``path``, atomically (a temporary, then a rename)."""
     tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez_compressed(tmp, identity=np.array(run.identity()), stats=np.array(json.dumps(stats)),
-                        **arrays)
+    np.savez_compressed(tmp, identity=np.array(run.identity()), **arrays)
     os.replace(tmp, path)
+
+
+def _save_record(path: Path, run: MapRun, stats: dict, **arrays) -> None:
+    _write_npz(path, run, stats=np.array(json.dumps(stats)), **arrays)
 
 
 def _cell_run(run: MapRun, folder: Path) -> None:
@@ -200,11 +204,9 @@ def _onset_run(run: MapRun, folder: Path) -> None:
         a["counters"][k] = [stats[name] for name in names]
         if every and (k + 1) % every == 0 and k + 1 < P:
             state = sim.engine.state()
-            tmp = partial.with_name(partial.name + ".tmp.npz")
-            np.savez(tmp, identity=np.array(run.identity()), done=k + 1,
-                     cpu_s=cpu + time.process_time() - t0, engine_counters=sim.engine.counters,
-                     **a, **{f"state_{key}": v for key, v in state.items()})
-            os.replace(tmp, partial)
+            _write_npz(partial, run, done=k + 1, cpu_s=cpu + time.process_time() - t0,
+                       engine_counters=sim.engine.counters, **a,
+                       **{f"state_{key}": v for key, v in state.items()})
             sim.restore(state)            # an interrupted run and this one go on alike
     stats = {**{k: int(v) for k, v in sim.engine.stats.items() if isinstance(v, (int, np.integer))},
              "cpu_s": cpu + time.process_time() - t0, "counter_names": list(names)}
@@ -223,7 +225,8 @@ def _resume_onset(partial: Path, run: MapRun, sim, arrays: dict) -> tuple[int, f
             return 0, 0.0
         for key, arr in arrays.items():
             arr[...] = saved[key]
-        state = {key[6:]: (saved[key].item() if saved[key].ndim == 0 else saved[key])
+        state = {key.removeprefix("state_"): (saved[key].item() if saved[key].ndim == 0
+                                              else saved[key])
                  for key in saved.files if key.startswith("state_")}
         sim.restore(state, saved["engine_counters"])
         return int(saved["done"]), float(saved["cpu_s"])

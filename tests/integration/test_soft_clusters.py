@@ -135,6 +135,26 @@ def test_cluster_rows_compare_the_states_and_wait_for_both_seeds():
     assert [r.status for r in cells] == ["INFO", "INFO"] and "not run yet" in cells[0].ours
 
 
+
+def test_cell_rows_name_each_runs_regime_and_compare_them():
+    from paper_checks._common import PAPER_CELL
+    grains = {"restitution": 0.85, "friction": 0.3, "tangential_restitution": 0.35}
+    trap, two = np.array([2400, 150, 150, 100]), np.array([1300, 1250, 150, 100])
+
+    def cells(soft_seed2):
+        out = {}
+        for engine in ("event", "soft"):
+            for seed in (1, 2):
+                final = soft_seed2 if (engine, seed) == ("soft", 2) else trap
+                run = sc._run("cell", PAPER_CELL, grains, 2800, seed, 300, 3, engine)
+                out[run] = {"fillings": np.vstack([np.full((10, 4), 700), np.tile(final, (60, 1))])}
+        return out
+    same = sc._cell_rows(cells(trap), (2800,), 300, 2)[0]
+    assert same.status == "PASS" and same.ours == "one trap, one trap"
+    assert "soft seed 2: 0.86 0.05 0.05 0.04" in same.note
+    differs = sc._cell_rows(cells(two), (2800,), 300, 2)[0]
+    assert differs.status == "DIFFERS" and differs.ours == "one trap, two traps"
+
 def test_an_interrupted_soft_onset_run_resumes_to_the_same_record(tmp_path, monkeypatch):
     """Killed after its last checkpoint (period 4 of 5), a soft onset run resumes there and
     writes the record of the run that was never stopped, to the last bit."""

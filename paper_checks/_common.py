@@ -240,6 +240,10 @@ def fig4_run(ctx: Context):
     return next(r for r in paper_sweep(ctx) if r["label"] == "N=4200" and r["seed"] == 1)
 
 
+#: The share of the grains in one compartment from which :func:`regime` calls it a trap.
+TRAP_SHARE = 0.4
+
+
 def regime(shares) -> str:
     """Name of a state from its compartment shares n_i/N (sorted or not).
 
@@ -249,7 +253,7 @@ def regime(shares) -> str:
     ~0.45 / 0.05 two traps) and leave room for the noise of a few-hundred-period run.
     """
     s = np.sort(np.asarray(shares, dtype=float))[::-1]
-    if s[0] < 0.4 and s[-1] > 0.1:
+    if s[0] < TRAP_SHARE and s[-1] > 0.1:
         return "homogeneous"
     if s[1] < 0.25:
         return "one trap"

@@ -18,7 +18,8 @@ periods): a rerun skips what is done and resumes what was stopped.
    (height bins below half the mean density), and the event engine's TC-touched collisions
    against the fraction of soft grains overlapping two others at once.
 3. **Four compartments**, the paper's cell at N = 2800 and 4200 with ``Grains.paper``, 300
-   periods from the uniform start, seeds 1-2 per engine: the final shares and the regime.
+   periods from the uniform start, seeds 1-2 per engine: the final shares, the regime and
+   the period at which one compartment first holds :data:`TRAP_SHARE` of the grains.
 
 Quick mode (the slow test tier): N = 100 and 300 in one compartment and N = 400 in the cell,
 a few periods, both engines: the records, the criterion and the comparison rows run end to
@@ -30,7 +31,7 @@ import math
 
 import numpy as np
 
-from ._common import PAPER_CELL, Check, Context, final_shares, grains_text, regime, verdict
+from ._common import PAPER_CELL, TRAP_SHARE, Check, Context, final_shares, grains_text, regime, verdict
 from ._map_runs import KE_BLOCK, PHASES, PROFILE_BINS, MapRun, compute, load_record
 from .onset import onset_from_records, onset_from_states, record_state
 
@@ -448,23 +449,33 @@ def _cluster_rows(g, states: dict, event_onset: float, seeds: int) -> list:
     ]
 
 
+def trap_period(fillings, share: float = TRAP_SHARE) -> int | None:
+    """The first period [T] at which one compartment holds at least ``share`` of the grains
+    (``regime``'s threshold of a trap), None if none does."""
+    f = np.asarray(fillings, dtype=float)
+    hit = np.flatnonzero(f.max(axis=1) >= share * f[0].sum())
+    return int(hit[0]) if hit.size else None
+
+
 def _cell_rows(cells: dict, ns, periods: int, seeds: int) -> list:
     """Regimes and shares of the four-compartment runs planned at each N of ``ns``."""
     rows = []
     for n in ns:
-        res = {e: [(r.seed, np.sort(final_shares({"fillings": rec["fillings"].astype(np.int64)}))[::-1])
+        res = {e: [(r.seed, np.sort(final_shares(rec))[::-1], trap_period(rec["fillings"]))
                    for r, rec in sorted(cells.items(), key=lambda x: x[0].seed)
                    if r.n_grains == n and r.engine == e] for e in ("event", "soft")}
-        kinds = {e: [regime(s) for _, s in v] for e, v in res.items()}
+        kinds = {e: [regime(s) for _, s, _ in v] for e, v in res.items()}
         done = all(len(kinds[e]) == seeds for e in kinds)
         same = done and len(set(kinds["event"] + kinds["soft"])) == 1
         rows.append(Check("soft_clusters", f"four compartments, N = {n}, {periods} periods: "
                           "regime soft (event)", ", ".join(kinds["soft"]) or "not run yet",
                           ", ".join(kinds["event"]), "the same",
                           verdict(same, known_difference=True) if done else "INFO",
-                          note="sorted final shares: " + "; ".join(
-                              f"{e} seed {seed}: {' '.join(f'{x:.2f}' for x in s)}"
-                              for e, v in res.items() for seed, s in v)))
+                          note="sorted final shares (last 50 periods), and the period at which "
+                               f"one compartment first holds {TRAP_SHARE} of the grains: " + "; ".join(
+                              f"{e} seed {seed}: {' '.join(f'{x:.2f}' for x in s)}, "
+                              f"{'never' if k is None else k}"
+                              for e, v in res.items() for seed, s, k in v)))
     return rows
 
 

@@ -151,9 +151,10 @@ def test_cell_rows_name_each_runs_regime_and_compare_them():
         return out
     same = sc._cell_rows(cells(trap), (2800,), 300, 2)[0]
     assert same.status == "PASS" and same.ours == "one trap, one trap"
-    assert "soft seed 2: 0.86 0.05 0.05 0.04" in same.note
+    assert "soft seed 2: 0.86 0.05 0.05 0.04, 10" in same.note     # trapped at period 10
     differs = sc._cell_rows(cells(two), (2800,), 300, 2)[0]
     assert differs.status == "DIFFERS" and differs.ours == "one trap, two traps"
+    assert sc.trap_period(np.tile([700, 700, 700, 700], (5, 1))) is None
 
 def test_an_interrupted_soft_onset_run_resumes_to_the_same_record(tmp_path, monkeypatch):
     """Killed after its last checkpoint (period 4 of 5), a soft onset run resumes there and

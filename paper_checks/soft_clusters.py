@@ -20,6 +20,7 @@ periods): a rerun skips what is done and resumes what was stopped.
 3. **Four compartments**, the paper's cell at N = 2800 and 4200 with ``Grains.paper``, 300
    periods from the uniform start, seeds 1-2 per engine: the final shares, the regime and
    the period at which one compartment first holds :data:`TRAP_SHARE` of the grains.
+   And both engines' outflow <X_n> (the flux function) in bins of fillings, runs pooled.
 
 Quick mode (the slow test tier): N = 100 and 300 in one compartment and N = 400 in the cell,
 a few periods, both engines: the records, the criterion and the comparison rows run end to
@@ -31,7 +32,7 @@ import math
 
 import numpy as np
 
-from ._common import PAPER_CELL, TRAP_SHARE, Check, Context, final_shares, grains_text, regime, verdict
+from ._common import PAPER_CELL, TRAP_SHARE, Check, Context, bin_flux, final_shares, grains_text, regime, verdict
 from ._map_runs import KE_BLOCK, PHASES, PROFILE_BINS, MapRun, compute, load_record
 from .onset import onset_from_records, onset_from_states, record_state
 
@@ -46,11 +47,15 @@ SEEDS = (1, 2)
 BRACKET_SIDE = 2
 CELL_N = (2800, 4200)
 CELL_PERIODS = 300
+#: The outflow <X_n> of the cell runs: bins of fillings [grains], periods left out after the
+#: uniform start (its outflow relaxes in 5-10 periods), least observations of a compared bin.
+FLUX_BIN, FLUX_SKIP, FLUX_MIN_COUNT = 100, 10, 100
 #: Soft runs on one thread each, two at a time (two threads give 1.2x at N = 4200: README).
 SOFT = (("engine", "soft"), ("engine_options", (("threads", 1),)))
 #: Quick mode.
 QUICK_ONSET_N, QUICK_ONSET_PERIODS = (100, 300), 6
 QUICK_CELL_N, QUICK_CELL_PERIODS = (400,), 4
+QUICK_FLUX_SKIP, QUICK_FLUX_MIN_COUNT = 1, 1
 
 _GEOMETRY = ("width", "piston_distance", "amplitude", "frequency", "partition_height",
              "compartments")
@@ -284,6 +289,8 @@ def run(ctx: Context) -> list:
     cells = {r: rec for r, rec in records.items() if r.kind == "cell"}
     rows += _cell_rows(cells, *((QUICK_CELL_N, QUICK_CELL_PERIODS) if ctx.quick
                                 else (CELL_N, CELL_PERIODS)), len(seeds))
+    cut = (QUICK_FLUX_SKIP, QUICK_FLUX_MIN_COUNT) if ctx.quick else (FLUX_SKIP, FLUX_MIN_COUNT)
+    rows += _flux_row(cells, *cut)
     onset_names = list(scans) if ctx.quick else list(_onset_points(grains))
     cluster_names = list(scans) if ctx.quick else list(_cluster_points(grains))
     ctx.save(_plot_onsets({n: {"event": scan_states[n].get("event", []),
@@ -292,7 +299,7 @@ def run(ctx: Context) -> list:
     ctx.save(_plot_profiles({n: _at_largest(states[n]) for n in cluster_names}),
              "soft_clusters_profiles")
     if cells:
-        ctx.save(_plot_cells(cells), "soft_clusters_cell")
+        ctx.save(_plot_cells(cells, *cut), "soft_clusters_cell")
     return rows
 
 
@@ -479,6 +486,43 @@ def _cell_rows(cells: dict, ns, periods: int, seeds: int) -> list:
     return rows
 
 
+def cell_flux(cells: dict, engine: str, skip: int = FLUX_SKIP) -> dict:
+    """{bin: (<X_n> [grains/period], its standard error, observations)} of an engine's cell
+    runs, every compartment and run pooled, bin ``b`` the fillings ``b * FLUX_BIN`` to
+    ``(b + 1) * FLUX_BIN - 1`` (the first ``skip`` periods left out)."""
+    import reduced
+    mine = [rec for r, rec in cells.items() if r.engine == engine]
+    if not mine:
+        return {}
+    stats = reduced.flux_statistics(
+        [np.asarray(rec["fillings"], np.int64)[skip:] for rec in mine],
+        [np.asarray(rec["transitions"], np.int64)[skip:] for rec in mine])
+    count = np.bincount(stats.n_values // FLUX_BIN, weights=stats.n_observations)
+    n, mean, err = bin_flux(stats.n_values, stats.mean_outflow, stats.n_observations,
+                            width=FLUX_BIN)
+    return {int(b): (m, e, int(count[int(b)])) for b, m, e in zip(n // FLUX_BIN, mean, err)}
+
+
+def _flux_row(cells: dict, skip: int = FLUX_SKIP, min_count: int = FLUX_MIN_COUNT) -> list:
+    """The outflow <X_n> of the two engines in the bins of fillings both observed
+    ``min_count`` times or more."""
+    ev, so = cell_flux(cells, "event", skip), cell_flux(cells, "soft", skip)
+    both = sorted(b for b in set(ev) & set(so) if min(ev[b][2], so[b][2]) >= min_count)
+    if not both:
+        return []
+    e, s = (np.array([f[b][:2] for b in both]).T for f in (ev, so))
+    ratio = s[0] / e[0]
+    w = 1.0 / (ratio * np.hypot(s[1] / s[0], e[1] / e[0])) ** 2
+    chi2 = float((((s[0] - e[0]) / np.hypot(s[1], e[1])) ** 2).sum())
+    return [Check("soft_clusters", f"four compartments: outflow <X_n> soft / event (bins of "
+                  f"{FLUX_BIN} fillings that both observed {min_count} times or more)",
+                  float((w * ratio).sum() / w.sum()), 1.0, "info", "INFO",
+                  note=f"chi^2 {chi2:.1f} for {len(both)} bins; bin centre n: soft, event "
+                       "[grains/period]: " + "; ".join(
+                           f"{b * FLUX_BIN + FLUX_BIN // 2}: {s[0][k]:.2f} +- {s[1][k]:.2f}, "
+                           f"{e[0][k]:.2f} +- {e[1][k]:.2f}" for k, b in enumerate(both)))]
+
+
 def _quick_rows(records: dict) -> list:
     """Quick mode: from the same start (the seed fixes it for both engines), the two engines'
     pair, wall and piston contacts over the short onset runs agree within three Poisson
@@ -556,10 +600,11 @@ def _plot_profiles(summaries):
     return fig
 
 
-def _plot_cells(cells):
+def _plot_cells(cells, skip: int = FLUX_SKIP, min_count: int = FLUX_MIN_COUNT):
+    """Compartment shares against time at each N, and both engines' outflow <X_n>."""
     import matplotlib.pyplot as plt
     ns = sorted({r.n_grains for r in cells})
-    fig, axes = plt.subplots(1, len(ns), figsize=(5.5 * len(ns), 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(ns) + 1, figsize=(5.0 * (len(ns) + 1), 3.6), squeeze=False)
     for ax, n in zip(axes[0], ns):
         for r, rec in sorted(cells.items(), key=lambda x: (x[0].engine, x[0].seed)):
             if r.n_grains != n:
@@ -573,6 +618,16 @@ def _plot_cells(cells):
         ax.set_title(f"N = {n}: compartment shares", fontsize="medium")
         ax.legend(fontsize="small")
     axes[0, 0].set_ylabel("share")
+    ax = axes[0, -1]
+    for engine in ("event", "soft"):
+        flux = cell_flux(cells, engine, skip)
+        b = [k for k in sorted(flux) if flux[k][2] >= min_count]
+        ax.errorbar([(k + 0.5) * FLUX_BIN for k in b], [flux[k][0] for k in b],
+                    [flux[k][1] for k in b], label=engine, capsize=2, ms=4, **_STYLE[engine])
+    ax.set_xlabel("filling n")
+    ax.set_ylabel("<X_n> [grains / period]")
+    ax.set_title(f"outflow, all runs (after period {skip})", fontsize="medium")
+    ax.legend(fontsize="small")
     fig.tight_layout()
     return fig
 

@@ -156,6 +156,23 @@ def test_cell_rows_name_each_runs_regime_and_compare_them():
     assert differs.status == "DIFFERS" and differs.ours == "one trap, two traps"
     assert sc.trap_period(np.tile([700, 700, 700, 700], (5, 1))) is None
 
+
+def test_the_flux_row_compares_the_engines_outflow_bin_by_bin():
+    from paper_checks._common import PAPER_CELL
+    grains = {"restitution": 0.85, "friction": 0.3, "tangential_restitution": 0.35}
+
+    def record(k, periods=60):        # 700 grains in each compartment, k to each other a period
+        step = np.full((4, 4), k) + np.eye(4, dtype=int) * (700 - 4 * k)
+        return {"fillings": np.full((periods + 1, 4), 700), "transitions": np.tile(step, (periods, 1, 1))}
+    cells = {sc._run("cell", PAPER_CELL, grains, 2800, 1, 60, 3, engine): record(k)
+             for engine, k in (("event", 2), ("soft", 3))}
+    flux = sc.cell_flux(cells, "event")
+    assert list(flux) == [7] and flux[7][0] == pytest.approx(6.0)
+    assert flux[7][2] == 4 * (60 - sc.FLUX_SKIP)                  # every compartment and period
+    (row,) = sc._flux_row(cells)
+    assert row.ours == pytest.approx(1.5) and "750: 9.00" in row.note
+    assert sc._flux_row({r: v for r, v in cells.items() if r.engine == "event"}) == []
+
 def test_an_interrupted_soft_onset_run_resumes_to_the_same_record(tmp_path, monkeypatch):
     """Killed after its last checkpoint (period 4 of 5), a soft onset run resumes there and
     writes the record of the run that was never stopped, to the last bit."""
@@ -195,6 +212,7 @@ def test_quick_cross_check(tmp_path):
     bad = [r.line() for r in rows if not r.passed]
     assert not bad, bad
     assert any("pair, wall, piston contacts" in r.quantity for r in rows)
+    assert any("outflow <X_n>" in r.quantity for r in rows)
     for name in ("soft_clusters_onset", "soft_clusters_profiles", "soft_clusters_cell"):
         assert (tmp_path / f"{name}.png").stat().st_size > 0
     grains = dict(ctx.grains)

@@ -32,9 +32,10 @@ import math
 
 import numpy as np
 
-from ._common import PAPER_CELL, TRAP_SHARE, Check, Context, bin_flux, final_shares, grains_text, regime, verdict
-from ._map_runs import KE_BLOCK, PHASES, PROFILE_BINS, MapRun, compute, load_record
-from .onset import onset_from_records, onset_from_states, record_state
+from ._common import PAPER_CELL, TRAP_SHARE, Check, Context, final_shares, grains_text, regime, verdict
+from ._map_runs import PHASES, PROFILE_BINS, MapRun, compute, load_record
+from .cluster_measures import binned_outflow, state_summary, threshold, threshold_crossing, trap_period
+from .onset import onset_from_records, onset_from_states
 
 #: One compartment of the paper's cell, alone: its cross-section, the paper's L and drive.
 COMPARTMENT = {"width": 15e-3, "piston_distance": 50e-3, "amplitude": 5e-3, "frequency": 10.0,
@@ -154,84 +155,6 @@ def plan(grains: dict, scans: dict, onsets: dict, quick: bool) -> list:
 
 
 # -- what a run shows -------------------------------------------------------------------------------
-def _tail(P: int) -> slice:
-    """The last two thirds of a run's periods (the first third is the transient)."""
-    return slice(P // 3, None)
-
-
-def bounce_period(mean_height) -> tuple[float, float, float]:
-    """(strongest period [T] of the centre of mass, that period's share of the centre's
-    variance, the centre's standard deviation [gap]) from the (P, 4) centre heights sampled at
-    the phases of :data:`PHASES` (index 0: the period's end). A bouncing slab puts most of the
-    variance in one period (2 T); a resting cluster's centre only wanders (a small share)."""
-    series = np.asarray(mean_height, dtype=float)[:, [1, 2, 3, 0]].ravel()   # in time order
-    series = series - series.mean()
-    power = np.abs(np.fft.rfft(series)) ** 2
-    freq = np.fft.rfftfreq(len(series), d=1.0 / len(PHASES))   # [1/T]
-    k = 1 + int(np.argmax(power[1:]))
-    return float(1.0 / freq[k]), float(power[k] / power[1:].sum()), float(series.std())
-
-
-def gas_heat(hist, v2_sum, v_sum, start: int, mask) -> float:
-    """Mean squared velocity fluctuation per axis [m^2/s^2] of the grains in the (phase, bin)
-    cells where ``mask`` (Q, B) holds, from period ``start`` (a multiple of KE_BLOCK) on, from
-    an onset record's counts ``hist`` (P, Q, B) and sums (block, parity, Q, B[, 3]). The
-    fluctuation is about each cell's mean velocity in its block and parity of the period (the
-    flow of a piston or of a slab bouncing with period 2 T is not heat), with one degree of
-    freedom per axis and cell spent on that mean. Records made before the parities were kept
-    apart (sums of shape (block, Q, B[, 3])) take each block as one class of periods."""
-    v2, vs = np.asarray(v2_sum, dtype=float), np.asarray(v_sum, dtype=float)
-    if v2.ndim == 3:
-        v2, vs = v2[:, None], vs[:, None]
-    blocks, parities = v2.shape[:2]
-    k = np.arange(len(hist))
-    n = np.zeros((blocks * parities,) + hist.shape[1:])
-    np.add.at(n, k // KE_BLOCK * parities + k % parities, hist)
-    n = n.reshape(v2.shape)[start // KE_BLOCK:]
-    v2, vs = v2[start // KE_BLOCK:], vs[start // KE_BLOCK:]
-    heat = (v2 - np.where(n > 0, (vs ** 2).sum(axis=-1) / np.maximum(n, 1), 0.0)).sum(axis=(0, 1))
-    dof = 3 * np.maximum(n - 1, 0).sum(axis=(0, 1))
-    return float(heat[mask].sum() / dof[mask].sum()) if dof[mask].sum() else math.nan
-
-
-def state_summary(run: MapRun, rec: dict) -> dict:
-    """Profiles, bounce period, gas temperature and contact statistics of one onset record
-    (last two thirds of the run)."""
-    p = run.params
-    hist = np.asarray(rec["hist"], dtype=float)
-    P, Q, B = hist.shape
-    tail = _tail(P)
-    counts = hist[tail].sum(axis=0)                              # (Q, B)
-    profile = counts / counts.sum(axis=1, keepdims=True) * B     # density / mean density
-    u = (np.arange(B) + 0.5) / B
-    centre = (profile * u).sum(axis=1) / B
-    width = np.sqrt((profile * (u - centre[:, None]) ** 2).sum(axis=1) / B)
-    # the sums of speeds come per block of KE_BLOCK periods: the tail's whole blocks
-    dilute = profile < 0.5                                       # below half the mean density
-    start = -(-(P // 3) // KE_BLOCK) * KE_BLOCK
-    heat = gas_heat(hist, rec["v2_sum"], rec["v_sum"], start, dilute)
-    t_gas = heat / (p["amplitude"] * 2 * math.pi * p["frequency"]) ** 2
-    names = rec["stats"]["counter_names"]
-    c = np.asarray(rec["counters"], dtype=float)
-    d = c[-1] - c[P // 3 - 1]                                    # over the tail
-    contacts = sum(d[names.index(k)] for k in ("collisions", "wall_collisions", "piston_collisions"))
-    period, share, amplitude = bounce_period(rec["mean_height"][tail])
-    out = record_state(run, rec, _threshold())
-    out.update(engine=run.engine, profile=profile, centre=centre, width=width,
-               bounce_period=period, bounce_share=share, centre_std=amplitude, gas_temperature=float(t_gas),
-               tc_fraction=float(d[names.index("tc_collisions")] / contacts) if contacts else 0.0,
-               cpu_s=float(rec["stats"].get("cpu_s", math.nan)))
-    if "contacts" in rec:
-        out.update(touching=float(rec["contacts"][tail, :, 0].mean()),
-                   multi_contact=float(rec["contacts"][tail, :, 1].mean()))
-    return out
-
-
-def _threshold() -> float:
-    from edmd.analysis import DEFAULT_THRESHOLD
-    return DEFAULT_THRESHOLD
-
-
 def _by_engine(records: dict) -> dict:
     """engine -> {run: record}."""
     out = {}
@@ -339,18 +262,6 @@ def _no_onset_row(quantity: str) -> Check:
                  "no event-engine onset on the scan grid (or its scan is not complete)", "-", "INFO")
 
 
-def threshold_crossing(states: list, threshold: float) -> float:
-    """N at which the seed-mean D_tail first reaches ``threshold``, linear in N between the two
-    grid values around it (NaN if it does not cross on the states' N): a finer measure of the
-    onset than the bracket, for comparing engines run on the same N."""
-    ns = sorted({s["n"] for s in states})
-    d = [np.mean([s["D_tail"] for s in states if s["n"] == n]) for n in ns]
-    for i in range(1, len(ns)):
-        if d[i - 1] < threshold <= d[i]:
-            return float(ns[i - 1] + (threshold - d[i - 1]) / (d[i] - d[i - 1]) * (ns[i] - ns[i - 1]))
-    return math.nan
-
-
 def _per_seed(states: list) -> list:
     """The states split by seed, in seed order."""
     return [[s for s in states if s["seed"] == seed] for seed in sorted({s["seed"] for s in states})]
@@ -373,16 +284,16 @@ def _onset_rows(g, states: dict, event_onset: float, planned: int) -> list:
                   "the same bracket", verdict(agree, known_difference=True) if done else "INFO",
                   note=("" if done else f"soft runs on record: {len(both)} of {planned}; ")
                        + f"event engine over its whole scan: {event_onset:.0f}")]
-    cross = {e: threshold_crossing(pick[e], _threshold()) for e in pick}
+    cross = {e: threshold_crossing(pick[e], threshold()) for e in pick}
     excess = [np.mean([s["D_tail"] for s in pick["soft"] if s["n"] == n])
               - np.mean([s["D_tail"] for s in pick["event"] if s["n"] == n])
               for n in sorted({n for n, _ in both})]
     if both:
-        rows.append(Check("soft_clusters", f"N where the mean D reaches {_threshold():g}, {label}: "
+        rows.append(Check("soft_clusters", f"N where the mean D reaches {threshold():g}, {label}: "
                           "soft (event)", round(cross["soft"], 1), round(cross["event"], 1),
                           "info (linear between the grid's N)", "INFO",
                           note="each seed alone: " + "; ".join(
-                              f"{e} " + ", ".join(f"{threshold_crossing(one, _threshold()):.0f}"
+                              f"{e} " + ", ".join(f"{threshold_crossing(one, threshold()):.0f}"
                                                   for one in _per_seed(pick[e])) for e in pick)
                                + f"; soft D minus event D at the {len(excess)} N: "
                                + " ".join(f"{x:+.4f}" for x in excess)))
@@ -456,14 +367,6 @@ def _cluster_rows(g, states: dict, event_onset: float, seeds: int) -> list:
     ]
 
 
-def trap_period(fillings, share: float = TRAP_SHARE) -> int | None:
-    """The first period [T] at which one compartment holds at least ``share`` of the grains
-    (``regime``'s threshold of a trap), None if none does."""
-    f = np.asarray(fillings, dtype=float)
-    hit = np.flatnonzero(f.max(axis=1) >= share * f[0].sum())
-    return int(hit[0]) if hit.size else None
-
-
 def _cell_rows(cells: dict, ns, periods: int, seeds: int) -> list:
     """Regimes and shares of the four-compartment runs planned at each N of ``ns``."""
     rows = []
@@ -486,27 +389,16 @@ def _cell_rows(cells: dict, ns, periods: int, seeds: int) -> list:
     return rows
 
 
-def cell_flux(cells: dict, engine: str, skip: int = FLUX_SKIP) -> dict:
-    """{bin: (<X_n> [grains/period], its standard error, observations)} of an engine's cell
-    runs, every compartment and run pooled, bin ``b`` the fillings ``b * FLUX_BIN`` to
-    ``(b + 1) * FLUX_BIN - 1`` (the first ``skip`` periods left out)."""
-    import reduced
-    mine = [rec for r, rec in cells.items() if r.engine == engine]
-    if not mine:
-        return {}
-    stats = reduced.flux_statistics(
-        [np.asarray(rec["fillings"], np.int64)[skip:] for rec in mine],
-        [np.asarray(rec["transitions"], np.int64)[skip:] for rec in mine])
-    count = np.bincount(stats.n_values // FLUX_BIN, weights=stats.n_observations)
-    n, mean, err = bin_flux(stats.n_values, stats.mean_outflow, stats.n_observations,
-                            width=FLUX_BIN)
-    return {int(b): (m, e, int(count[int(b)])) for b, m, e in zip(n // FLUX_BIN, mean, err)}
+def _outflow(cells: dict, engine: str, skip: int) -> dict:
+    """One engine's <X_n> in bins of :data:`FLUX_BIN` fillings, its cell runs pooled."""
+    return binned_outflow([rec for r, rec in cells.items() if r.engine == engine], skip=skip,
+                          width=FLUX_BIN)
 
 
 def _flux_row(cells: dict, skip: int = FLUX_SKIP, min_count: int = FLUX_MIN_COUNT) -> list:
     """The outflow <X_n> of the two engines in the bins of fillings both observed
     ``min_count`` times or more."""
-    ev, so = cell_flux(cells, "event", skip), cell_flux(cells, "soft", skip)
+    ev, so = _outflow(cells, "event", skip), _outflow(cells, "soft", skip)
     both = sorted(b for b in set(ev) & set(so) if min(ev[b][2], so[b][2]) >= min_count)
     if not both:
         return []
@@ -561,7 +453,7 @@ def _plot_onsets(summaries):
             ax.plot([s["n"] for s in runs], [s["D_tail"] for s in runs], ".", alpha=0.5,
                     color=_STYLE[engine]["color"])
             ax.plot(ns, mean, label=engine, **_STYLE[engine])
-        ax.axhline(_threshold(), color="k", lw=0.8, ls=":", label="threshold")
+        ax.axhline(threshold(), color="k", lw=0.8, ls=":", label="threshold")
         ax.set_xscale("log")
         ax.set_xlabel("N (one compartment, L = 50 mm)")
         ax.set_title(name, fontsize="medium")
@@ -620,7 +512,7 @@ def _plot_cells(cells, skip: int = FLUX_SKIP, min_count: int = FLUX_MIN_COUNT):
     axes[0, 0].set_ylabel("share")
     ax = axes[0, -1]
     for engine in ("event", "soft"):
-        flux = cell_flux(cells, engine, skip)
+        flux = _outflow(cells, engine, skip)
         b = [k for k in sorted(flux) if flux[k][2] >= min_count]
         ax.errorbar([(k + 0.5) * FLUX_BIN for k in b], [flux[k][0] for k in b],
                     [flux[k][1] for k in b], label=engine, capsize=2, ms=4, **_STYLE[engine])
@@ -632,4 +524,4 @@ def _plot_cells(cells, skip: int = FLUX_SKIP, min_count: int = FLUX_MIN_COUNT):
     return fig
 
 
-__all__ = ["bounce_period", "bracket_grid", "cluster_n", "plan", "run", "scan_runs", "state_summary"]
+__all__ = ["bracket_grid", "cluster_n", "plan", "run", "scan_runs"]

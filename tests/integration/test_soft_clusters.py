@@ -1,10 +1,12 @@
-"""The soft-sphere cross-check in clusters: its plan, its measures, the quick mode (slow)."""
+"""The soft-sphere cross-check in clusters: its plan, its measures (cluster_measures), the
+quick mode (slow)."""
 import numpy as np
 import pytest
 
+from paper_checks import cluster_measures as cm
 from paper_checks import soft_clusters as sc
 from paper_checks._common import Context
-from paper_checks._map_runs import compute
+from paper_checks._map_runs import KE_BLOCK, compute
 
 
 def test_the_soft_runs_bracket_the_event_engines_onset():
@@ -50,13 +52,13 @@ def test_bounce_period_of_a_slab_and_of_the_driven_gas():
     phases = np.array([0.0, 0.25, 0.5, 0.75])   # index 0 is the end of the period
     t = periods[:, None] + np.where(phases == 0.0, 1.0, phases)[None, :]
     slab = 0.3 * np.sin(np.pi * t)              # period 2 T
-    period, share, std = sc.bounce_period(slab)
+    period, share, std = cm.bounce_period(slab)
     assert period == pytest.approx(2.0, rel=0.01) and share > 0.99
     assert std == pytest.approx(0.3 / np.sqrt(2), rel=0.01)
     noise = np.random.default_rng(1).normal(size=t.shape)
     gas = 0.05 * np.cos(2 * np.pi * t) + 0.01 * noise
-    assert sc.bounce_period(gas)[0] == pytest.approx(1.0, rel=0.01)
-    assert sc.bounce_period(0.01 * noise)[1] < 0.05           # a wandering centre: no period
+    assert cm.bounce_period(gas)[0] == pytest.approx(1.0, rel=0.01)
+    assert cm.bounce_period(0.01 * noise)[1] < 0.05           # a wandering centre: no period
 
 
 def test_gas_heat_is_the_fluctuation_about_each_parity_s_flow():
@@ -64,7 +66,7 @@ def test_gas_heat_is_the_fluctuation_about_each_parity_s_flow():
     bin): the flow is taken out per parity of the period and one degree of freedom per axis
     and cell is spent on it (n = 5 per cell: the plain mean square would give 0.8)."""
     rng = np.random.default_rng(3)
-    P, Q, B, block = 200, 4, 5, sc.KE_BLOCK
+    P, Q, B, block = 200, 4, 5, KE_BLOCK
     hist = np.ones((P, Q, B), np.int16)
     v2, vs = np.zeros((P // block, 2, Q, B)), np.zeros((P // block, 2, Q, B, 3))
     for k in range(P):
@@ -72,11 +74,11 @@ def test_gas_heat_is_the_fluctuation_about_each_parity_s_flow():
         v2[k // block, k % 2] += (v ** 2).sum(axis=-1)
         vs[k // block, k % 2] += v
     everywhere = np.ones((Q, B), bool)
-    assert sc.gas_heat(hist, v2, vs, 70, everywhere) == pytest.approx(1.0, abs=0.06)
-    merged = sc.gas_heat(hist, v2.sum(axis=1), vs.sum(axis=1), 70, everywhere)
+    assert cm.gas_heat(hist, v2, vs, 70, everywhere) == pytest.approx(1.0, abs=0.06)
+    merged = cm.gas_heat(hist, v2.sum(axis=1), vs.sum(axis=1), 70, everywhere)
     # the flow counted as heat: 9 per sample in z over 3 (n - 1) degrees of freedom, n = 10
     assert merged == pytest.approx(1.0 + 9.0 * 10 / (3 * 9), rel=0.05)
-    assert np.isnan(sc.gas_heat(hist, v2, vs, 70, np.zeros((Q, B), bool)))
+    assert np.isnan(cm.gas_heat(hist, v2, vs, 70, np.zeros((Q, B), bool)))
 
 
 def _states(engine_states):
@@ -104,8 +106,8 @@ def test_onset_rows_pass_on_the_same_bracket_differ_on_another_wait_for_missing_
 def test_threshold_crossing_is_linear_between_the_grid_values():
     states = [{"n": n, "seed": s, "D_tail": d + 0.002 * (s - 1.5)}
               for n, d in ((300, 0.18), (450, 0.19), (600, 0.22)) for s in (1, 2)]
-    assert sc.threshold_crossing(states, 0.2) == pytest.approx(450 + 150 / 3)
-    assert np.isnan(sc.threshold_crossing(states, 0.3))
+    assert cm.threshold_crossing(states, 0.2) == pytest.approx(450 + 150 / 3)
+    assert np.isnan(cm.threshold_crossing(states, 0.3))
 
 
 def test_cluster_rows_compare_the_states_and_wait_for_both_seeds():
@@ -154,7 +156,7 @@ def test_cell_rows_name_each_runs_regime_and_compare_them():
     assert "soft seed 2: 0.86 0.05 0.05 0.04, 10" in same.note     # trapped at period 10
     differs = sc._cell_rows(cells(two), (2800,), 300, 2)[0]
     assert differs.status == "DIFFERS" and differs.ours == "one trap, two traps"
-    assert sc.trap_period(np.tile([700, 700, 700, 700], (5, 1))) is None
+    assert cm.trap_period(np.tile([700, 700, 700, 700], (5, 1))) is None
 
 
 def test_the_flux_row_compares_the_engines_outflow_bin_by_bin():
@@ -166,7 +168,7 @@ def test_the_flux_row_compares_the_engines_outflow_bin_by_bin():
         return {"fillings": np.full((periods + 1, 4), 700), "transitions": np.tile(step, (periods, 1, 1))}
     cells = {sc._run("cell", PAPER_CELL, grains, 2800, 1, 60, 3, engine): record(k)
              for engine, k in (("event", 2), ("soft", 3))}
-    flux = sc.cell_flux(cells, "event")
+    flux = cm.binned_outflow([record(2)], skip=sc.FLUX_SKIP, width=100)
     assert list(flux) == [7] and flux[7][0] == pytest.approx(6.0)
     assert flux[7][2] == 4 * (60 - sc.FLUX_SKIP)                  # every compartment and period
     (row,) = sc._flux_row(cells)

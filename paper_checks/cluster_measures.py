@@ -1,0 +1,136 @@
+"""Measures of a run record of the maps, for comparing engines in clusters.
+
+One-compartment onset records (:func:`paper_checks._map_runs._onset_run`): the density
+profile along z at the four phases, the strongest period of the centre of mass, the granular
+temperature of the gas around a cluster, the contacts (:func:`state_summary`); the N where D
+crosses the criterion's threshold (:func:`threshold_crossing`). Cell records: the period of
+the first trap (:func:`trap_period`) and the outflow <X_n> in bins of fillings
+(:func:`binned_outflow`). Everything over the last two thirds of a run (:func:`tail`).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._common import TRAP_SHARE, bin_flux
+from ._map_runs import KE_BLOCK, PHASES, MapRun
+from .onset import record_state
+
+
+def tail(P: int) -> slice:
+    """The last two thirds of a run's periods (the first third is the transient)."""
+    return slice(P // 3, None)
+
+
+def bounce_period(mean_height) -> tuple[float, float, float]:
+    """(strongest period [T] of the centre of mass, that period's share of the centre's
+    variance, the centre's standard deviation [gap]) from the (P, 4) centre heights sampled at
+    the phases of :data:`PHASES` (index 0: the period's end). A bouncing slab puts most of the
+    variance in one period (2 T); a resting cluster's centre only wanders (a small share)."""
+    series = np.asarray(mean_height, dtype=float)[:, [1, 2, 3, 0]].ravel()   # in time order
+    series = series - series.mean()
+    power = np.abs(np.fft.rfft(series)) ** 2
+    freq = np.fft.rfftfreq(len(series), d=1.0 / len(PHASES))   # [1/T]
+    k = 1 + int(np.argmax(power[1:]))
+    return float(1.0 / freq[k]), float(power[k] / power[1:].sum()), float(series.std())
+
+
+def gas_heat(hist, v2_sum, v_sum, start: int, mask) -> float:
+    """Mean squared velocity fluctuation per axis [m^2/s^2] of the grains in the (phase, bin)
+    cells where ``mask`` (Q, B) holds, from period ``start`` (a multiple of KE_BLOCK) on, from
+    an onset record's counts ``hist`` (P, Q, B) and sums (block, parity, Q, B[, 3]). The
+    fluctuation is about each cell's mean velocity in its block and parity of the period (the
+    flow of a piston or of a slab bouncing with period 2 T is not heat), with one degree of
+    freedom per axis and cell spent on that mean. Records made before the parities were kept
+    apart (sums of shape (block, Q, B[, 3])) take each block as one class of periods."""
+    v2, vs = np.asarray(v2_sum, dtype=float), np.asarray(v_sum, dtype=float)
+    if v2.ndim == 3:
+        v2, vs = v2[:, None], vs[:, None]
+    blocks, parities = v2.shape[:2]
+    k = np.arange(len(hist))
+    n = np.zeros((blocks * parities,) + hist.shape[1:])
+    np.add.at(n, k // KE_BLOCK * parities + k % parities, hist)
+    n = n.reshape(v2.shape)[start // KE_BLOCK:]
+    v2, vs = v2[start // KE_BLOCK:], vs[start // KE_BLOCK:]
+    heat = (v2 - np.where(n > 0, (vs ** 2).sum(axis=-1) / np.maximum(n, 1), 0.0)).sum(axis=(0, 1))
+    dof = 3 * np.maximum(n - 1, 0).sum(axis=(0, 1))
+    return float(heat[mask].sum() / dof[mask].sum()) if dof[mask].sum() else math.nan
+
+
+def state_summary(run: MapRun, rec: dict) -> dict:
+    """Profiles, bounce period, gas temperature and contact statistics of one onset record
+    (last two thirds of the run)."""
+    p = run.params
+    hist = np.asarray(rec["hist"], dtype=float)
+    P, Q, B = hist.shape
+    last = tail(P)
+    counts = hist[last].sum(axis=0)                              # (Q, B)
+    profile = counts / counts.sum(axis=1, keepdims=True) * B     # density / mean density
+    u = (np.arange(B) + 0.5) / B
+    centre = (profile * u).sum(axis=1) / B
+    width = np.sqrt((profile * (u - centre[:, None]) ** 2).sum(axis=1) / B)
+    # the sums of speeds come per block of KE_BLOCK periods: the tail's whole blocks
+    dilute = profile < 0.5                                       # below half the mean density
+    start = -(-(P // 3) // KE_BLOCK) * KE_BLOCK
+    heat = gas_heat(hist, rec["v2_sum"], rec["v_sum"], start, dilute)
+    t_gas = heat / (p["amplitude"] * 2 * math.pi * p["frequency"]) ** 2
+    names = rec["stats"]["counter_names"]
+    c = np.asarray(rec["counters"], dtype=float)
+    d = c[-1] - c[P // 3 - 1]                                    # over the tail
+    contacts = sum(d[names.index(k)] for k in ("collisions", "wall_collisions", "piston_collisions"))
+    period, share, amplitude = bounce_period(rec["mean_height"][last])
+    out = record_state(run, rec, threshold())
+    out.update(engine=run.engine, profile=profile, centre=centre, width=width,
+               bounce_period=period, bounce_share=share, centre_std=amplitude, gas_temperature=float(t_gas),
+               tc_fraction=float(d[names.index("tc_collisions")] / contacts) if contacts else 0.0,
+               cpu_s=float(rec["stats"].get("cpu_s", math.nan)))
+    if "contacts" in rec:
+        out.update(touching=float(rec["contacts"][last, :, 0].mean()),
+                   multi_contact=float(rec["contacts"][last, :, 1].mean()))
+    return out
+
+
+def threshold() -> float:
+    """The KS criterion's threshold of D (a cluster above it)."""
+    from edmd.analysis import DEFAULT_THRESHOLD
+    return DEFAULT_THRESHOLD
+
+
+def threshold_crossing(states: list, level: float) -> float:
+    """N at which the seed-mean D_tail first reaches ``level``, linear in N between the two
+    grid values around it (NaN if it does not cross on the states' N): a finer measure of the
+    onset than the bracket, for comparing engines run on the same N."""
+    ns = sorted({s["n"] for s in states})
+    d = [np.mean([s["D_tail"] for s in states if s["n"] == n]) for n in ns]
+    for i in range(1, len(ns)):
+        if d[i - 1] < level <= d[i]:
+            return float(ns[i - 1] + (level - d[i - 1]) / (d[i] - d[i - 1]) * (ns[i] - ns[i - 1]))
+    return math.nan
+
+
+def trap_period(fillings, share: float = TRAP_SHARE) -> int | None:
+    """The first period [T] at which one compartment holds at least ``share`` of the grains
+    (``regime``'s threshold of a trap), None if none does."""
+    f = np.asarray(fillings, dtype=float)
+    hit = np.flatnonzero(f.max(axis=1) >= share * f[0].sum())
+    return int(hit[0]) if hit.size else None
+
+
+def binned_outflow(records, *, skip: int, width: int) -> dict:
+    """{bin: (<X_n> [grains/period], its standard error, observations)} of cell records
+    (``fillings``, ``transitions``), every compartment and record pooled, bin ``b`` the
+    fillings ``b * width`` to ``(b + 1) * width - 1``, the first ``skip`` periods left out."""
+    import reduced
+    if not records:
+        return {}
+    stats = reduced.flux_statistics(
+        [np.asarray(rec["fillings"], np.int64)[skip:] for rec in records],
+        [np.asarray(rec["transitions"], np.int64)[skip:] for rec in records])
+    count = np.bincount(stats.n_values // width, weights=stats.n_observations)
+    n, mean, err = bin_flux(stats.n_values, stats.mean_outflow, stats.n_observations, width=width)
+    return {int(b): (m, e, int(count[int(b)])) for b, m, e in zip(n // width, mean, err)}
+
+
+__all__ = ["binned_outflow", "bounce_period", "gas_heat", "state_summary", "tail", "threshold",
+           "threshold_crossing", "trap_period"]

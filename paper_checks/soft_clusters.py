@@ -212,8 +212,10 @@ def run(ctx: Context) -> list:
     cells = {r: rec for r, rec in records.items() if r.kind == "cell"}
     rows += _cell_rows(cells, *((QUICK_CELL_N, QUICK_CELL_PERIODS) if ctx.quick
                                 else (CELL_N, CELL_PERIODS)), len(seeds))
-    cut = (QUICK_FLUX_SKIP, QUICK_FLUX_MIN_COUNT) if ctx.quick else (FLUX_SKIP, FLUX_MIN_COUNT)
-    rows += _flux_row(cells, *cut)
+    skip, min_count = ((QUICK_FLUX_SKIP, QUICK_FLUX_MIN_COUNT) if ctx.quick
+                       else (FLUX_SKIP, FLUX_MIN_COUNT))
+    flux = _outflows(cells, skip)
+    rows += _flux_row(flux, min_count)
     onset_names = list(scans) if ctx.quick else list(_onset_points(grains))
     cluster_names = list(scans) if ctx.quick else list(_cluster_points(grains))
     ctx.save(_plot_onsets({n: {"event": scan_states[n].get("event", []),
@@ -222,7 +224,7 @@ def run(ctx: Context) -> list:
     ctx.save(_plot_profiles({n: _at_largest(states[n]) for n in cluster_names}),
              "soft_clusters_profiles")
     if cells:
-        ctx.save(_plot_cells(cells, *cut), "soft_clusters_cell")
+        ctx.save(_plot_cells(cells, flux, skip, min_count), "soft_clusters_cell")
     return rows
 
 
@@ -389,16 +391,16 @@ def _cell_rows(cells: dict, ns, periods: int, seeds: int) -> list:
     return rows
 
 
-def _outflow(cells: dict, engine: str, skip: int) -> dict:
-    """One engine's <X_n> in bins of :data:`FLUX_BIN` fillings, its cell runs pooled."""
-    return binned_outflow([rec for r, rec in cells.items() if r.engine == engine], skip=skip,
-                          width=FLUX_BIN)
+def _outflows(cells: dict, skip: int = FLUX_SKIP) -> dict:
+    """engine -> its <X_n> in bins of :data:`FLUX_BIN` fillings, its cell runs pooled."""
+    return {e: binned_outflow([rec for r, rec in cells.items() if r.engine == e], skip=skip,
+                              width=FLUX_BIN) for e in ("event", "soft")}
 
 
-def _flux_row(cells: dict, skip: int = FLUX_SKIP, min_count: int = FLUX_MIN_COUNT) -> list:
-    """The outflow <X_n> of the two engines in the bins of fillings both observed
-    ``min_count`` times or more."""
-    ev, so = _outflow(cells, "event", skip), _outflow(cells, "soft", skip)
+def _flux_row(flux: dict, min_count: int = FLUX_MIN_COUNT) -> list:
+    """The outflow <X_n> of the two engines (``_outflows``) in the bins of fillings both
+    observed ``min_count`` times or more."""
+    ev, so = flux["event"], flux["soft"]
     both = sorted(b for b in set(ev) & set(so) if min(ev[b][2], so[b][2]) >= min_count)
     if not both:
         return []
@@ -492,8 +494,9 @@ def _plot_profiles(summaries):
     return fig
 
 
-def _plot_cells(cells, skip: int = FLUX_SKIP, min_count: int = FLUX_MIN_COUNT):
-    """Compartment shares against time at each N, and both engines' outflow <X_n>."""
+def _plot_cells(cells, flux: dict, skip: int, min_count: int):
+    """Compartment shares against time at each N, and both engines' outflow <X_n>
+    (``_outflows`` after period ``skip``, bins observed ``min_count`` times or more)."""
     import matplotlib.pyplot as plt
     ns = sorted({r.n_grains for r in cells})
     fig, axes = plt.subplots(1, len(ns) + 1, figsize=(5.0 * (len(ns) + 1), 3.6), squeeze=False)
@@ -511,11 +514,10 @@ def _plot_cells(cells, skip: int = FLUX_SKIP, min_count: int = FLUX_MIN_COUNT):
         ax.legend(fontsize="small")
     axes[0, 0].set_ylabel("share")
     ax = axes[0, -1]
-    for engine in ("event", "soft"):
-        flux = _outflow(cells, engine, skip)
-        b = [k for k in sorted(flux) if flux[k][2] >= min_count]
-        ax.errorbar([(k + 0.5) * FLUX_BIN for k in b], [flux[k][0] for k in b],
-                    [flux[k][1] for k in b], label=engine, capsize=2, ms=4, **_STYLE[engine])
+    for engine, bins in flux.items():
+        b = [k for k in sorted(bins) if bins[k][2] >= min_count]
+        ax.errorbar([(k + 0.5) * FLUX_BIN for k in b], [bins[k][0] for k in b],
+                    [bins[k][1] for k in b], label=engine, capsize=2, ms=4, **_STYLE[engine])
     ax.set_xlabel("filling n")
     ax.set_ylabel("<X_n> [grains / period]")
     ax.set_title(f"outflow, all runs (after period {skip})", fontsize="medium")

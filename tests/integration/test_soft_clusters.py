@@ -171,9 +171,9 @@ def test_the_flux_row_compares_the_engines_outflow_bin_by_bin():
     flux = cm.binned_outflow([record(2)], skip=sc.FLUX_SKIP, width=100)
     assert list(flux) == [7] and flux[7][0] == pytest.approx(6.0)
     assert flux[7][2] == 4 * (60 - sc.FLUX_SKIP)                  # every compartment and period
-    (row,) = sc._flux_row(cells)
+    (row,) = sc._flux_row(sc._outflows(cells))
     assert row.ours == pytest.approx(1.5) and "750: 9.00" in row.note
-    assert sc._flux_row({r: v for r, v in cells.items() if r.engine == "event"}) == []
+    assert sc._flux_row(sc._outflows({r: v for r, v in cells.items() if r.engine == "event"})) == []
 
 def test_an_interrupted_soft_onset_run_resumes_to_the_same_record(tmp_path, monkeypatch):
     """Killed after its last checkpoint (period 4 of 5), a soft onset run resumes there and

@@ -18,6 +18,9 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 from . import CHECKS, EXTRA_CHECKS  # noqa: E402
 from ._common import Check, Context, summary_markdown  # noqa: E402
 
+#: The checks that can report from the runs on record alone (``--cached``).
+CACHED_CHECKS = ("calibrate", "soft_clusters")
+
 
 def run_checks(names, ctx: Context, *, echo=print):
     """Run the named checks in order; returns (rows, wall seconds per check)."""
@@ -51,12 +54,14 @@ def main(argv=None) -> int:
         grains.add_argument(f"--{name}", type=float, default=None,
                             help=f"{name.replace('-', ' ')} of every MD run")
     parser.add_argument("--cached", action="store_true",
-                        help="calibrate only: report from the runs on record, run nothing new")
+                        help="calibrate and soft_clusters: report from the runs on record, "
+                             "run nothing new")
     args = parser.parse_args(argv)
     if args.jobs < 1:
         parser.error(f"--jobs {args.jobs}: must be >= 1")
-    if args.cached and args.name != "calibrate":
-        parser.error(f"--cached: only calibrate reads a partial map, not {args.name}")
+    if args.cached and args.name not in CACHED_CHECKS:
+        parser.error(f"--cached: only {' and '.join(CACHED_CHECKS)} report from partial records, "
+                     f"not {args.name}")
     from edmd.params import PAPER_GRAINS, Grains
     changes = {k: v for k in ("restitution", "friction", "tangential_restitution",
                               "wall_restitution") if (v := getattr(args, k)) is not None}

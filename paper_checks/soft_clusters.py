@@ -4,7 +4,8 @@ The event engine (instantaneous collisions, the TC rule) stands in for the paper
 MD (its Eqs. 1-3; ``engine="soft"``). They agree in the gas to 1-2 %; this check measures
 whether they agree where the paper's claims are, in clusters. Every run is a record of
 :mod:`paper_checks._map_runs` (kept the moment it ends, a soft cell run checkpointed every 5
-periods): a rerun skips what is done and resumes what was stopped.
+periods): a rerun skips what is done and resumes what was stopped, and ``--cached`` reports
+from the records on disk without running anything.
 
 1. **Onset**, one compartment (the 15 x 15 mm cross-section of a compartment, L = 50 mm, no
    partitions), 200 periods, seeds 1-2, at eps = 0.9 and 0.85 with ``Grains.paper``'s friction:
@@ -179,10 +180,10 @@ def run(ctx: Context) -> list:
     grains = dict(ctx.grains)
     scans = scan_runs(grains, ctx.quick)
     scan_list = [r for runs in scans.values() for r in runs]
-    failed = dict(compute(scan_list, folder, jobs=ctx.jobs, label="soft_clusters")["failed"])
+    failed = _compute(scan_list, folder, ctx)
     onsets = event_onsets(scans, folder)
     more = plan(grains, scans, onsets, ctx.quick)
-    failed.update(compute(more, folder, jobs=ctx.jobs, label="soft_clusters")["failed"])
+    failed.update(_compute(more, folder, ctx))
     runs = list(dict.fromkeys(scan_list + more))
     records = _records(folder, runs)
     rows = [Check("soft_clusters", "runs on record", len(records), len(runs), "all",
@@ -218,14 +219,24 @@ def run(ctx: Context) -> list:
     rows += _flux_row(flux, min_count)
     onset_names = list(scans) if ctx.quick else list(_onset_points(grains))
     cluster_names = list(scans) if ctx.quick else list(_cluster_points(grains))
-    ctx.save(_plot_onsets({n: {"event": scan_states[n].get("event", []),
-                               "soft": states[n].get("soft", [])} for n in onset_names}),
-             "soft_clusters_onset")
-    ctx.save(_plot_profiles({n: _at_largest(states[n]) for n in cluster_names}),
-             "soft_clusters_profiles")
+    if any(scan_states[n] for n in onset_names):       # each figure once its stage has records
+        ctx.save(_plot_onsets({n: {"event": scan_states[n].get("event", []),
+                                   "soft": states[n].get("soft", [])} for n in onset_names}),
+                 "soft_clusters_onset")
+    if any(states[n] for n in cluster_names):
+        ctx.save(_plot_profiles({n: _at_largest(states[n]) for n in cluster_names}),
+                 "soft_clusters_profiles")
     if cells:
         ctx.save(_plot_cells(cells, flux, skip, min_count), "soft_clusters_cell")
     return rows
+
+
+def _compute(runs: list, folder, ctx: Context) -> dict:
+    """Run name -> error of the runs that failed, the missing ones computed first (none with
+    ``ctx.cached``: the rows then come from the records on disk while runs go on elsewhere)."""
+    if ctx.cached:
+        return {}
+    return dict(compute(runs, folder, jobs=ctx.jobs, label="soft_clusters")["failed"])
 
 
 def _summaries(records: dict) -> dict:
@@ -381,7 +392,7 @@ def _cell_rows(cells: dict, ns, periods: int, seeds: int) -> list:
         same = done and len(set(kinds["event"] + kinds["soft"])) == 1
         rows.append(Check("soft_clusters", f"four compartments, N = {n}, {periods} periods: "
                           "regime soft (event)", ", ".join(kinds["soft"]) or "not run yet",
-                          ", ".join(kinds["event"]), "the same",
+                          ", ".join(kinds["event"]) or "not run yet", "the same",
                           verdict(same, known_difference=True) if done else "INFO",
                           note="sorted final shares (last 50 periods), and the period at which "
                                f"one compartment first holds {TRAP_SHARE} of the grains: " + "; ".join(

@@ -83,6 +83,8 @@ def test_command_line_writes_summary(tmp_path, capsys):
     assert "PASS" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         main(["nonsense"])
+    with pytest.raises(SystemExit):          # only the checks with records report from them
+        main(["fig7_iterative", "--cached", "--out", str(tmp_path)])
 
 
 def test_all_names_are_modules():

@@ -205,6 +205,17 @@ def test_an_interrupted_soft_onset_run_resumes_to_the_same_record(tmp_path, monk
         {k: v for k, v in whole["stats"].items() if k != "cpu_s"}
 
 
+def test_cached_reports_from_the_records_and_runs_nothing(tmp_path, monkeypatch):
+    monkeypatch.setattr(sc, "compute", lambda *a, **k: pytest.fail("--cached ran something"))
+    rows = sc.run(Context(out=tmp_path, quick=True, cached=True))
+    on_record = rows[0]
+    assert on_record.quantity == "runs on record" and on_record.ours == 0
+    assert on_record.status == "FAIL"                      # a partial report says it is one
+    cell = next(r for r in rows if "four compartments" in r.quantity)
+    assert (cell.ours, cell.paper, cell.status) == ("not run yet", "not run yet", "INFO")
+    assert not list(tmp_path.glob("*.png"))                # no figure without records
+
+
 @pytest.mark.slow
 def test_quick_cross_check(tmp_path):
     """Both engines in one compartment and in the cell (a few periods): records, rows, figures;
@@ -222,3 +233,5 @@ def test_quick_cross_check(tmp_path):
     runs = [r for rs in scans.values() for r in rs]
     runs += sc.plan(grains, scans, sc.event_onsets(scans, ctx.run_dir("soft_clusters")), True)
     assert compute(runs, ctx.run_dir("soft_clusters"), jobs=1)["made"] == 0
+    ctx.cached = True
+    assert [r.line() for r in sc.run(ctx)] == [r.line() for r in rows]   # from the records

@@ -526,9 +526,12 @@ def _plot_cells(cells, flux: dict, skip: int, min_count: int):
     axes[0, 0].set_ylabel("share")
     ax = axes[0, -1]
     for engine, bins in flux.items():
-        b = [k for k in sorted(bins) if bins[k][2] >= min_count]
-        ax.errorbar([(k + 0.5) * FLUX_BIN for k in b], [bins[k][0] for k in b],
-                    [bins[k][1] for k in b], label=engine, capsize=2, ms=4, **_STYLE[engine])
+        kept = [k for k in bins if bins[k][2] >= min_count]
+        if not kept:
+            continue
+        b = np.arange(min(kept), max(kept) + 1)        # the line breaks at bins seldom observed
+        y, e = (np.array([bins[k][i] if k in kept else np.nan for k in b]) for i in (0, 1))
+        ax.errorbar((b + 0.5) * FLUX_BIN, y, e, label=engine, capsize=2, ms=4, **_STYLE[engine])
     ax.set_xlabel("filling n")
     ax.set_ylabel("<X_n> [grains / period]")
     ax.set_title(f"outflow, all runs (after period {skip})", fontsize="medium")

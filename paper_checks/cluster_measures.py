@@ -4,8 +4,9 @@ One-compartment onset records (:func:`paper_checks._map_runs._onset_run`): the d
 profile along z at the four phases, the strongest period of the centre of mass, the granular
 temperature of the gas around a cluster, the contacts (:func:`state_summary`); the N where D
 crosses the criterion's threshold (:func:`threshold_crossing`). Cell records: the period of
-the first trap (:func:`trap_period`) and the outflow <X_n> in bins of fillings
-(:func:`binned_outflow`). Everything over the last two thirds of a run (:func:`tail`).
+the first trap (:func:`trap_period`), the outflow <X_n> in bins of fillings
+(:func:`binned_outflow`) and two sets of records' outflow at the same fillings
+(:func:`matched_outflow`). Everything over the last two thirds of a run (:func:`tail`).
 """
 from __future__ import annotations
 
@@ -117,20 +118,56 @@ def trap_period(fillings, share: float = TRAP_SHARE) -> int | None:
     return int(hit[0]) if hit.size else None
 
 
-def binned_outflow(records, *, skip: int, width: int) -> dict:
-    """{bin: (<X_n> [grains/period], its standard error, observations)} of cell records
-    (``fillings``, ``transitions``), every compartment and record pooled, bin ``b`` the
-    fillings ``b * width`` to ``(b + 1) * width - 1``, the first ``skip`` periods left out."""
+def outflow_statistics(records, *, skip: int):
+    """:class:`reduced.FluxStatistics` of cell records (``fillings``, ``transitions``), every
+    compartment and record pooled, the first ``skip`` periods left out."""
     import reduced
-    if not records:
-        return {}
-    stats = reduced.flux_statistics(
+    return reduced.flux_statistics(
         [np.asarray(rec["fillings"], np.int64)[skip:] for rec in records],
         [np.asarray(rec["transitions"], np.int64)[skip:] for rec in records])
+
+
+def binned_outflow(records, *, skip: int, width: int) -> dict:
+    """{bin: (<X_n> [grains/period], its standard error, observations, their mean n)} of cell
+    records (:func:`outflow_statistics`), bin ``b`` the fillings ``b * width`` to
+    ``(b + 1) * width - 1``."""
+    if not records:
+        return {}
+    stats = outflow_statistics(records, skip=skip)
     count = np.bincount(stats.n_values // width, weights=stats.n_observations)
     n, mean, err = bin_flux(stats.n_values, stats.mean_outflow, stats.n_observations, width=width)
-    return {int(b): (m, e, int(count[int(b)])) for b, m, e in zip(n // width, mean, err)}
+    return {int(b): (m, e, int(count[int(b)]), float(c))
+            for b, c, m, e in zip(n // width, n, mean, err)}
 
 
-__all__ = ["binned_outflow", "bounce_period", "gas_heat", "state_summary", "tail", "threshold",
-           "threshold_crossing", "trap_period"]
+def matched_outflow(stats_a, stats_b, *, width: int) -> dict:
+    """{bin: (<X>_a, error, <X>_b, error, observations a, observations b)} [grains/period]:
+    two :class:`reduced.FluxStatistics` compared at the same fillings. In each bin of ``width``
+    fillings only the n both observed count, each weighted by c_a c_b / (c_a + c_b) (c its
+    observations) in both means, so that a bin's means do not move with where inside it each
+    set's fillings lie (X_n ~ 0.11 n in an emptied compartment). Errors from the scatter of X
+    about each n's mean, pooled over the bin, at least Poisson."""
+    n = np.intersect1d(stats_a.n_values, stats_b.n_values)
+    per = []
+    for st in (stats_a, stats_b):
+        i = np.searchsorted(st.n_values, n)
+        c = st.n_observations[i].astype(float)
+        per.append((c, st.mean_outflow[i], np.nan_to_num(st.variance[i]) * (c - 1)))
+    weight = per[0][0] * per[1][0] / (per[0][0] + per[1][0])
+    out = {}
+    for b in np.unique(n // width):
+        sel = n // width == b
+        w = weight[sel]
+        row = []
+        for c, mean, squares in per:
+            m = float((w * mean[sel]).sum() / w.sum())
+            scatter = squares[sel].sum() / max((c[sel] - 1).sum(), 1.0)
+            row.append((m, math.sqrt(max(scatter, m) * (w**2 / c[sel]).sum()) / w.sum(),
+                        int(c[sel].sum())))
+        (ma, ea, ca), (mb, eb, cb) = row
+        out[int(b)] = (ma, ea, mb, eb, ca, cb)
+    return out
+
+
+__all__ = ["binned_outflow", "bounce_period", "gas_heat", "matched_outflow", "outflow_statistics",
+           "state_summary", "tail", "threshold", "threshold_crossing", "trap_period"]

@@ -35,7 +35,15 @@ import numpy as np
 
 from ._common import PAPER_CELL, TRAP_SHARE, Check, Context, final_shares, grains_text, regime, verdict
 from ._map_runs import PHASES, PROFILE_BINS, MapRun, compute, load_record
-from .cluster_measures import binned_outflow, state_summary, threshold, threshold_crossing, trap_period
+from .cluster_measures import (
+    binned_outflow,
+    matched_outflow,
+    outflow_statistics,
+    state_summary,
+    threshold,
+    threshold_crossing,
+    trap_period,
+)
 from .onset import onset_from_records, onset_from_states
 
 #: One compartment of the paper's cell, alone: its cross-section, the paper's L and drive.
@@ -215,8 +223,7 @@ def run(ctx: Context) -> list:
                                 else (CELL_N, CELL_PERIODS)), len(seeds))
     skip, min_count = ((QUICK_FLUX_SKIP, QUICK_FLUX_MIN_COUNT) if ctx.quick
                        else (FLUX_SKIP, FLUX_MIN_COUNT))
-    flux = _outflows(cells, skip)
-    rows += _flux_row(flux, min_count)
+    rows += _flux_row(cells, skip, min_count)
     onset_names = list(scans) if ctx.quick else list(_onset_points(grains))
     cluster_names = list(scans) if ctx.quick else list(_cluster_points(grains))
     if any(scan_states[n] for n in onset_names):       # each figure once its stage has records
@@ -227,7 +234,7 @@ def run(ctx: Context) -> list:
         ctx.save(_plot_profiles({n: _at_largest(states[n]) for n in cluster_names}),
                  "soft_clusters_profiles")
     if cells:
-        ctx.save(_plot_cells(cells, flux, skip, min_count), "soft_clusters_cell")
+        ctx.save(_plot_cells(cells, _outflows(cells, skip), skip, min_count), "soft_clusters_cell")
     return rows
 
 
@@ -408,24 +415,46 @@ def _outflows(cells: dict, skip: int = FLUX_SKIP) -> dict:
                               width=FLUX_BIN) for e in ("event", "soft")}
 
 
-def _flux_row(flux: dict, min_count: int = FLUX_MIN_COUNT) -> list:
-    """The outflow <X_n> of the two engines (``_outflows``) in the bins of fillings both
-    observed ``min_count`` times or more."""
-    ev, so = flux["event"], flux["soft"]
-    both = sorted(b for b in set(ev) & set(so) if min(ev[b][2], so[b][2]) >= min_count)
+def _flux_agreement(a: list, b: list, skip: int, min_count: int):
+    """(<X_n> of records ``a`` over that of ``b`` at the same fillings, the inverse-variance
+    mean over the bins both observed ``min_count`` times or more, chi^2 of their difference,
+    the bins, :func:`matched_outflow`'s table), None without such bins."""
+    if not a or not b:
+        return None
+    table = matched_outflow(outflow_statistics(a, skip=skip), outflow_statistics(b, skip=skip),
+                            width=FLUX_BIN)
+    both = sorted(k for k, v in table.items() if min(v[4], v[5]) >= min_count)
     if not both:
+        return None
+    xa, ea, xb, eb = (np.array([table[k][i] for k in both]) for i in range(4))
+    ratio = xa / xb
+    w = 1.0 / (ratio * np.hypot(ea / xa, eb / xb)) ** 2
+    chi2 = float((((xa - xb) / np.hypot(ea, eb)) ** 2).sum())
+    return float((w * ratio).sum() / w.sum()), chi2, both, table
+
+
+def _flux_row(cells: dict, skip: int = FLUX_SKIP, min_count: int = FLUX_MIN_COUNT) -> list:
+    """The outflow <X_n> of the cell runs after period ``skip``, soft against event at the
+    same fillings, every N and seed pooled; beside it the event engine's seed 1 against its
+    seed 2, the agreement two sets of runs of one model reach."""
+    def of(**match):
+        return [rec for r, rec in cells.items() if all(getattr(r, k) == v for k, v in match.items())]
+    soft = _flux_agreement(of(engine="soft"), of(engine="event"), skip, min_count)
+    if soft is None:
         return []
-    e, s = (np.array([f[b][:2] for b in both]).T for f in (ev, so))
-    ratio = s[0] / e[0]
-    w = 1.0 / (ratio * np.hypot(s[1] / s[0], e[1] / e[0])) ** 2
-    chi2 = float((((s[0] - e[0]) / np.hypot(s[1], e[1])) ** 2).sum())
-    return [Check("soft_clusters", f"four compartments: outflow <X_n> soft / event (bins of "
-                  f"{FLUX_BIN} fillings that both observed {min_count} times or more)",
-                  float((w * ratio).sum() / w.sum()), 1.0, "info", "INFO",
-                  note=f"chi^2 {chi2:.1f} for {len(both)} bins; bin centre n: soft, event "
-                       "[grains/period]: " + "; ".join(
-                           f"{b * FLUX_BIN + FLUX_BIN // 2}: {s[0][k]:.2f} +- {s[1][k]:.2f}, "
-                           f"{e[0][k]:.2f} +- {e[1][k]:.2f}" for k, b in enumerate(both)))]
+    ratio, chi2, both, table = soft
+    first, second = (sorted({r.seed for r in cells if r.engine == "event"}) + [None])[:2]
+    seeds = _flux_agreement(of(engine="event", seed=first), of(engine="event", seed=second),
+                            skip, min_count)
+    return [Check("soft_clusters", f"four compartments: outflow <X_n> soft / event at the same "
+                  f"fillings (bins of {FLUX_BIN} that both observed {min_count} times or more)",
+                  ratio, 1.0, "info", "INFO",
+                  note=f"chi^2 {chi2:.1f} for {len(both)} bins; " + (
+                      f"event seed {first} / seed {second}: {seeds[0]:.3f}, chi^2 {seeds[1]:.1f} "
+                      f"for {len(seeds[2])} bins; " if seeds else "") +
+                  "bin: soft, event [grains/period]: " + "; ".join(
+                      f"{k * FLUX_BIN}-{(k + 1) * FLUX_BIN - 1}: {table[k][0]:.2f} +- "
+                      f"{table[k][1]:.2f}, {table[k][2]:.2f} +- {table[k][3]:.2f}" for k in both))]
 
 
 def _quick_rows(records: dict) -> list:
@@ -530,8 +559,9 @@ def _plot_cells(cells, flux: dict, skip: int, min_count: int):
         if not kept:
             continue
         b = np.arange(min(kept), max(kept) + 1)        # the line breaks at bins seldom observed
+        x = [bins[k][3] if k in kept else (k + 0.5) * FLUX_BIN for k in b]   # each bin's mean n
         y, e = (np.array([bins[k][i] if k in kept else np.nan for k in b]) for i in (0, 1))
-        ax.errorbar((b + 0.5) * FLUX_BIN, y, e, label=engine, capsize=2, ms=4, **_STYLE[engine])
+        ax.errorbar(x, y, e, label=engine, capsize=2, ms=4, **_STYLE[engine])
     ax.set_xlabel("filling n")
     ax.set_ylabel("<X_n> [grains / period]")
     ax.set_title(f"outflow, all runs (after period {skip})", fontsize="medium")

@@ -171,9 +171,30 @@ def test_the_flux_row_compares_the_engines_outflow_bin_by_bin():
     flux = cm.binned_outflow([record(2)], skip=sc.FLUX_SKIP, width=100)
     assert list(flux) == [7] and flux[7][0] == pytest.approx(6.0)
     assert flux[7][2] == 4 * (60 - sc.FLUX_SKIP)                  # every compartment and period
-    (row,) = sc._flux_row(sc._outflows(cells))
-    assert row.ours == pytest.approx(1.5) and "750: 9.00" in row.note
-    assert sc._flux_row(sc._outflows({r: v for r, v in cells.items() if r.engine == "event"})) == []
+    (row,) = sc._flux_row(cells)
+    assert row.ours == pytest.approx(1.5) and "700-799: 9.00" in row.note
+    assert "seed 1 / seed 2" not in row.note                     # one event seed: no scale
+    assert sc._flux_row({r: v for r, v in cells.items() if r.engine == "event"}) == []
+
+
+def test_the_engines_outflow_is_compared_at_the_same_fillings():
+    """Two sets with the same <X_n> at every n but their fillings in other parts of a bin (a
+    trap's emptied compartments at 110 in one, 190 in the other) agree bin by bin; pooling
+    each bin alone would make one 1.6 times the other."""
+    from reduced import FluxStatistics
+
+    def stats(at_110, at_190):       # X = 11 +- 1 at n = 110, 19 +- 1 at n = 190
+        n, x = np.repeat([110, 190], 3), np.array([10, 11, 12, 18, 19, 20])
+        return FluxStatistics(pair_n=n, pair_x=x, pair_count=np.repeat([at_110, at_190], 3))
+    a, b = stats(100, 10), stats(10, 100)
+    xa, ea, xb, eb, ca, cb = cm.matched_outflow(a, b, width=100)[1]
+    assert xa == pytest.approx(xb) == pytest.approx(15.0) and (ca, cb) == (330, 330)
+    assert ea == pytest.approx(eb) and 0.2 < ea < 0.5
+    pooled = [np.average(s.mean_outflow, weights=s.n_observations) for s in (a, b)]
+    assert pooled[1] / pooled[0] == pytest.approx(1.6, abs=0.05)
+    only_190 = FluxStatistics(pair_n=np.full(3, 190), pair_x=np.array([18, 19, 20]),
+                              pair_count=np.full(3, 100))
+    assert cm.matched_outflow(a, only_190, width=100)[1][:5:2] == pytest.approx((19.0, 19.0, 30))
 
 def test_an_interrupted_soft_onset_run_resumes_to_the_same_record(tmp_path, monkeypatch):
     """Killed after its last checkpoint (period 4 of 5), a soft onset run resumes there and

@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+
+import numpy as np
 
 #: Moment of inertia of a solid sphere in units of m R^2.
 INERTIA_FACTOR = 0.4
@@ -145,6 +147,183 @@ class Grains:
         if self.tc is not None:
             return self.tc
         return SoftContact.from_grains(self, impact_speed).contact_duration
+
+
+#: The pair tables of a :class:`Mixture`: its keyword, and the species field filling the pairs not given.
+PAIR_TABLES = {"restitution": "pair_restitution", "friction": "pair_friction",
+               "tangential_restitution": "pair_tangential_restitution"}
+
+
+@dataclass(frozen=True, slots=True)
+class Mixture:
+    """Grains of several species (sizes, densities, materials) in one container.
+
+    Parameters
+    ----------
+    species : sequence of Grains
+        One :class:`Grains` per species, each with its own ``n_grains``, ``radius``,
+        ``density``, ``restitution``, ``wall_restitution``, ``friction``,
+        ``tangential_restitution`` and ``tc``. Grains are numbered species by species (the
+        first ``species[0].n_grains`` are species 0, and so on).
+    pair_restitution, pair_friction, pair_tangential_restitution : dict, optional
+        Grain-grain values for pairs of species, keyed by ``(i, j)`` species indices (either
+        order). The pairs not given are filled by the rule: a species with itself takes its
+        own value, two species the mean of their two values. Walls, partitions and pistons
+        take each species' own ``wall_restitution`` (default its ``restitution``),
+        ``friction`` and ``tangential_restitution``.
+
+    The TC time of a pair is the mean of the two species' ``tc`` when both give one, the one
+    given when only one does, and otherwise the pair's soft-sphere contact duration
+    (:meth:`soft_contact`); a grain against a wall uses its species' own pair's.
+
+    A single :class:`Grains` is the one-species mixture :func:`mixture_of` gives: every
+    engine runs both through the same code.
+
+    Examples
+    --------
+    >>> small = Grains.paper(2000, radius=0.5e-3)
+    >>> large = Grains.paper(250, radius=1.0e-3)
+    >>> mix = Mixture([small, large], pair_restitution={(0, 1): 0.8})
+    >>> mix.n_grains, mix.counts
+    (2250, (2000, 250))
+    >>> mix.pair_table("restitution").tolist()
+    [[0.85, 0.8], [0.8, 0.85]]
+    """
+
+    species: tuple
+    pair_restitution: dict | None = field(default=None, kw_only=True)
+    pair_friction: dict | None = field(default=None, kw_only=True)
+    pair_tangential_restitution: dict | None = field(default=None, kw_only=True)
+
+    def __post_init__(self):
+        species = tuple(self.species) if not isinstance(self.species, Grains) else ()
+        _require("species", self.species, len(species) >= 1 and
+                 all(isinstance(g, Grains) for g in species),
+                 "a non-empty sequence of edmd.Grains")
+        object.__setattr__(self, "species", species)
+        ns = len(species)
+        checks = {"restitution": ("in (0, 1]", lambda v: 0.0 < v <= 1.0),
+                  "friction": (">= 0", lambda v: math.isfinite(v) and v >= 0),
+                  "tangential_restitution": ("in [-1, 1]", lambda v: -1.0 <= v <= 1.0)}
+        for name, keyword in PAIR_TABLES.items():
+            given = getattr(self, keyword)
+            if given is None:
+                continue
+            allowed, ok = checks[name]
+            table = {}
+            for key, value in dict(given).items():
+                _require(keyword, {key: value}, isinstance(key, tuple) and len(key) == 2 and
+                         all(isinstance(i, numbers.Integral) and 0 <= i < ns for i in key),
+                         f"keyed by (i, j) species indices in [0, {ns - 1}]")
+                _require(keyword, {key: value}, isinstance(value, numbers.Real) and ok(value),
+                         f"{allowed} for every pair")
+                pair = (int(min(key)), int(max(key)))
+                _require(keyword, given, table.get(pair, value) == value,
+                         f"one value per pair: {pair} and its reverse differ")
+                table[pair] = float(value)
+            object.__setattr__(self, keyword, table)
+
+    # -- sizes and counts ------------------------------------------------------------------------
+    @property
+    def n_species(self) -> int:
+        """Number of species."""
+        return len(self.species)
+
+    @property
+    def counts(self) -> tuple:
+        """Grains of each species."""
+        return tuple(g.n_grains for g in self.species)
+
+    @property
+    def n_grains(self) -> int:
+        """Grains of all species."""
+        return sum(self.counts)
+
+    @property
+    def species_index(self) -> np.ndarray:
+        """(n_grains,) species of each grain (int32)."""
+        return np.repeat(np.arange(self.n_species, dtype=np.int32), self.counts)
+
+    def per_grain(self, name: str) -> np.ndarray:
+        """(n_grains,) float array of a species property (``"radius"``, ``"mass"``,
+        ``"density"``, ...) for each grain."""
+        return np.repeat(np.array([float(getattr(g, name)) for g in self.species]), self.counts)
+
+    @property
+    def largest_radius(self) -> float:
+        """Radius [m] of the largest species."""
+        return max(g.radius for g in self.species)
+
+    @property
+    def smallest_radius(self) -> float:
+        """Radius [m] of the smallest species."""
+        return min(g.radius for g in self.species)
+
+    @property
+    def volume(self) -> float:
+        """Volume of all grains [m^3]."""
+        return sum(g.n_grains * g.volume for g in self.species)
+
+    @property
+    def mass(self) -> float:
+        """Mass of all grains [kg]."""
+        return sum(g.n_grains * g.mass for g in self.species)
+
+    # -- materials -------------------------------------------------------------------------------
+    def pair_value(self, name: str, i: int, j: int) -> float:
+        """Grain-grain ``name`` (``"restitution"``, ``"friction"``,
+        ``"tangential_restitution"``) of species i against species j, by the filling rule."""
+        table = getattr(self, PAIR_TABLES[name]) or {}
+        pair = (min(i, j), max(i, j))
+        if pair in table:
+            return table[pair]
+        a, b = getattr(self.species[i], name), getattr(self.species[j], name)
+        return a if i == j else 0.5 * (a + b)
+
+    def pair_table(self, name: str) -> np.ndarray:
+        """(n_species, n_species) table of :meth:`pair_value`."""
+        ns = self.n_species
+        return np.array([[self.pair_value(name, i, j) for j in range(ns)] for i in range(ns)])
+
+    def soft_contact(self, i: int, j: int | None, impact_speed: float) -> "SoftContact":
+        """Spring-dashpot contact of species i with species j (``j=None``: with a wall).
+
+        One stiffness for every contact, chosen as for one species from the heaviest
+        species' pair (its largest overlap R/100 at ``impact_speed``); the damping restitutes
+        each pair's restitution with its reduced mass m_i m_j / (m_i + m_j) (a wall: m_i)."""
+        heavy = max(self.species, key=lambda g: g.mass)
+        a = self.species[i]
+        if j is None:
+            return SoftContact.from_grains(heavy, impact_speed, a.effective_wall_restitution,
+                                           effective_mass=a.mass)
+        b = self.species[j]
+        return SoftContact.from_grains(heavy, impact_speed, self.pair_value("restitution", i, j),
+                                       effective_mass=a.mass * (b.mass / (a.mass + b.mass)))
+
+    def tc_table(self, impact_speed: float) -> np.ndarray:
+        """(n_species, n_species) TC times [s] of the pairs (the rule of the class docstring)."""
+        ns = self.n_species
+        out = np.empty((ns, ns))
+        for i in range(ns):
+            for j in range(ns):
+                given = [t for t in (self.species[i].tc, self.species[j].tc) if t is not None]
+                out[i, j] = (sum(given) / len(given) if given
+                             else self.soft_contact(i, j, impact_speed).contact_duration)
+        return out
+
+    def tc_for(self, impact_speed: float) -> float:
+        """The longest TC time [s] of any pair (a one-species mixture: its grains' ``tc_for``)."""
+        return float(self.tc_table(impact_speed).max())
+
+
+def mixture_of(grains) -> Mixture:
+    """``grains`` as a :class:`Mixture` (a :class:`Grains` is a one-species mixture)."""
+    if isinstance(grains, Mixture):
+        return grains
+    if isinstance(grains, Grains):
+        return Mixture((grains,))
+    raise ParameterError(f"grains={grains!r} must be an edmd.Grains or an edmd.Mixture",
+                         fields=("grains",))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -15,7 +15,7 @@ from .engines.warmup import prepare
 from .files import Run, transition_counts
 from .geometry import CONTAINERS, Container, PeriodicBox, ShakenBox, SpaceGrainsCell, container_fields
 from .initial import random_positions, random_velocities
-from .params import INERTIA_FACTOR, Grains, ParameterError
+from .params import INERTIA_FACTOR, Grains, Mixture, ParameterError, mixture_of
 
 
 def split_parameters(parameters):
@@ -450,18 +450,21 @@ class _Samples:
 
     def __init__(self, sim, samples, prior=None):
         self.sim, K = sim, sim.container.n_compartments
+        mix = mixture_of(sim.grains)
+        self.species, ns = mix.species_index, mix.n_species
         P = 0 if prior is None else prior.n_samples
         self.first, self.rows = P, P + len(samples) + 1   # rows taken so far, rows in all
-        self.fillings = np.empty((self.rows, K), np.int64)
-        self.transitions = np.empty((self.rows - 1, K, K), np.int64)
+        self.fillings = np.empty((self.rows, K, ns), np.int64)
+        self.transitions = np.empty((self.rows - 1, K, K, ns), np.int64)
         self.energy, self.times = np.empty(self.rows), np.empty(self.rows)
         self.comp = sim.compartments()
         if prior is not None:
-            self.fillings[:P + 1], self.transitions[:P] = prior.fillings, prior.transitions
+            self.fillings[:P + 1] = prior.species_fillings
+            self.transitions[:P] = prior.species_transitions
             self.energy[:P + 1], self.times[:P + 1] = prior.kinetic_energy, prior.times
             self.prior_stats = prior.stats
         else:
-            self.fillings[0] = np.bincount(self.comp, minlength=K)
+            self.fillings[0] = self._count(self.comp)
             self.energy[0], self.times[0] = sim.kinetic_energy(), sim.time
             self.prior_stats = {}
         self.times[P + 1:] = samples
@@ -469,11 +472,18 @@ class _Samples:
         self.before = dict(sim.engine.stats)
         self.wall0 = _time.perf_counter()
 
+    def _count(self, comp) -> np.ndarray:
+        """(K, n_species) grains of each species per compartment."""
+        K, ns = self.fillings.shape[1:]
+        return np.bincount(comp * ns + self.species, minlength=K * ns).reshape(K, ns)
+
     def take(self) -> None:
         """Sample the simulation now (it stands at the next sample time)."""
         new, row, K = self.sim.compartments(), self.taken, self.fillings.shape[1]
-        self.fillings[row] = np.bincount(new, minlength=K)
-        self.transitions[row - 1] = transition_counts(self.comp, new, K)
+        self.fillings[row] = self._count(new)
+        for s in range(self.fillings.shape[2]):
+            mine = self.species == s
+            self.transitions[row - 1, ..., s] = transition_counts(self.comp[mine], new[mine], K)
         self.energy[row] = self.sim.kinetic_energy()
         self.comp, self.taken = new, row + 1
 
@@ -491,10 +501,13 @@ class _Samples:
         stats["events_per_s"] = (stats["events"] / stats["wall_time_s"]
                                  if stats["wall_time_s"] > 0 else float("nan"))
         stats["simulated_time_s"] = float(t_now - self.times[0])
-        return Run(fillings=self.fillings[:rows].copy(),
-                   transitions=self.transitions[:rows - 1].copy(), times=self.times[:rows].copy(),
-                   stats=stats, kinetic_energy=self.energy[:rows].copy(),
-                   metadata=self.sim.metadata())
+        mixed = self.fillings.shape[2] > 1
+        return Run(fillings=self.fillings[:rows].sum(axis=2),
+                   transitions=self.transitions[:rows - 1].sum(axis=3),
+                   times=self.times[:rows].copy(), stats=stats,
+                   kinetic_energy=self.energy[:rows].copy(), metadata=self.sim.metadata(),
+                   species_fillings=self.fillings[:rows].copy() if mixed else None,
+                   species_transitions=self.transitions[:rows - 1].copy() if mixed else None)
 
 
 class _Recording:

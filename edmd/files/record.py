@@ -79,6 +79,11 @@ class Run:
         Kinetic energy (translation and rotation) at each sample.
     metadata : dict
         Parameters of the container, grains and engine, seed.
+    species_fillings : int array (n_samples + 1, K, n_species)
+        Grains of each species per compartment (a one-species run: ``fillings[..., None]``);
+        summed over the species, :attr:`fillings`.
+    species_transitions : int array (n_samples, K, K, n_species)
+        :attr:`transitions` species by species.
     """
 
     fillings: np.ndarray
@@ -87,6 +92,19 @@ class Run:
     stats: dict
     kinetic_energy: np.ndarray
     metadata: dict = field(default_factory=dict)
+    species_fillings: np.ndarray | None = None
+    species_transitions: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.species_fillings is None:
+            self.species_fillings = np.asarray(self.fillings)[..., None]
+        if self.species_transitions is None:
+            self.species_transitions = np.asarray(self.transitions)[..., None]
+
+    @property
+    def n_species(self) -> int:
+        """Number of species."""
+        return self.species_fillings.shape[2]
 
     @property
     def n_samples(self) -> int:

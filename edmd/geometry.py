@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import layout as lay
-from .params import Grains, _require
+from .params import Grains, _require, mixture_of
 from .units import MM
 
 #: Largest field strength |g| accepted [m/s^2] (about 100 Earth gravities): a grain's path in
@@ -31,12 +31,24 @@ MAX_GRAVITY = 1000.0
 MAX_START_PACKING = 0.30
 
 
-def _check_packing(grains: Grains, volume: float, where: str) -> None:
-    """The start must fit ``grains`` in ``volume`` [m^3] at a packing fraction of at most
-    :data:`MAX_START_PACKING`."""
-    n_max = int(MAX_START_PACKING * volume / grains.volume)
-    _require("n_grains", grains.n_grains, grains.n_grains <= n_max,
-             f"<= {n_max} for {where} (packing fraction {MAX_START_PACKING})")
+def _check_packing(grains, volume: float, where: str) -> None:
+    """The start must fit ``grains`` (Grains or Mixture) in ``volume`` [m^3] at a packing
+    fraction of at most :data:`MAX_START_PACKING`."""
+    if isinstance(grains, Grains):
+        n_max = int(MAX_START_PACKING * volume / grains.volume)
+        _require("n_grains", grains.n_grains, grains.n_grains <= n_max,
+                 f"<= {n_max} for {where} (packing fraction {MAX_START_PACKING})")
+        return
+    phi = grains.volume / volume
+    _require("n_grains", grains.counts, phi <= MAX_START_PACKING,
+             f"at most a packing fraction {MAX_START_PACKING} for {where} (these species fill "
+             f"{phi:.3g})")
+
+
+def _largest(grains) -> Grains:
+    """The species of largest radius of ``grains`` (Grains or Mixture): the one every
+    clearance of a container must pass."""
+    return max(mixture_of(grains).species, key=lambda g: g.radius)
 
 
 def _triple(name, value, allowed="three finite numbers [m]") -> tuple[float, float, float]:
@@ -319,13 +331,14 @@ class Container:
         nearest = np.argmin((gap**2).sum(axis=2), axis=1)
         return np.where(inside.any(axis=1), np.argmax(inside, axis=1), nearest).astype(np.int64)
 
-    def check_grains(self, grains: Grains) -> None:
-        """Raise ``ValueError`` if ``grains`` cannot live in this container."""
+    def check_grains(self, grains) -> None:
+        """Raise ``ValueError`` if ``grains`` (Grains or Mixture) cannot live in this container."""
+        mix, grains = grains, _largest(grains)
         lo, hi = self._inner()
         room = min(b - a for a, b in zip(lo, hi))
         _require("radius", grains.radius, room > 2 * grains.diameter,
                  f"< {room / 4:g} m (the box must be wider than two grains)")
-        _check_packing(grains, self.min_volume, "this container (at its smallest free volume)")
+        _check_packing(mix, self.min_volume, "this container (at its smallest free volume)")
 
     def summary(self) -> str:
         """One line of what the container is, in paper units."""
@@ -605,8 +618,9 @@ class SpaceGrainsCell(_Lattice):
         half = self.piston_distance / 2
         return -half + self.amplitude * s, half - self.amplitude * s
 
-    def check_grains(self, grains: Grains) -> None:
-        """Raise ``ValueError`` if ``grains`` cannot live in this cell."""
+    def check_grains(self, grains) -> None:
+        """Raise ``ValueError`` if ``grains`` (Grains or Mixture) cannot live in this cell."""
+        mix, grains = grains, _largest(grains)
         d = grains.diameter
         self._check_compartment_width(grains)
         gap = self.piston_distance / 2 - self.amplitude - self.partition_height / 2
@@ -615,7 +629,7 @@ class SpaceGrainsCell(_Lattice):
                  f"{grains.radius:g} m (the gap to a piston must pass a grain)")
         _require("amplitude", self.amplitude, self.piston_distance / 2 - self.amplitude > d,
                  f"< piston_distance/2 - one grain diameter = {self.piston_distance / 2 - d:g} m")
-        _check_packing(grains, self.container().min_volume, "this cell (at its smallest free volume)")
+        _check_packing(mix, self.container().min_volume, "this cell (at its smallest free volume)")
 
     def summary(self) -> str:
         """One line of what the cell is, in paper units."""
@@ -767,8 +781,9 @@ class ShakenBox(_Lattice):
         w = self.angular_frequency
         return self.amplitude * np.sin(w * np.mod(np.asarray(t, dtype=float), self.period))
 
-    def check_grains(self, grains: Grains) -> None:
-        """Raise ``ValueError`` if ``grains`` cannot live in this box."""
+    def check_grains(self, grains) -> None:
+        """Raise ``ValueError`` if ``grains`` (Grains or Mixture) cannot live in this box."""
+        mix, grains = grains, _largest(grains)
         d = grains.diameter
         self._check_compartment_width(grains)
         _require("partition_height", self.partition_height,
@@ -778,7 +793,7 @@ class ShakenBox(_Lattice):
         _require("partition_gap", self.partition_gap,
                  self.partition_gap == 0 or self.partition_gap > d,
                  f"0 or > one grain diameter = {d:g} m (an opening must pass a grain)")
-        _check_packing(grains, self.container().min_volume, "this box")
+        _check_packing(mix, self.container().min_volume, "this box")
 
     def summary(self) -> str:
         """One line of what the box is, in paper units."""
@@ -876,12 +891,13 @@ class PeriodicBox:
         """Positions [m] folded into [0, length)."""
         return np.mod(positions, self.length)
 
-    def check_grains(self, grains: Grains) -> None:
-        """Raise ``ValueError`` if ``grains`` cannot live in this box."""
+    def check_grains(self, grains) -> None:
+        """Raise ``ValueError`` if ``grains`` (Grains or Mixture) cannot live in this box."""
+        mix, grains = grains, _largest(grains)
         _require("length", self.length, self.length >= 5 * grains.diameter,
                  f">= five grain diameters = {5 * grains.diameter:g} m (periodic images must be "
                  "unambiguous within the 27 neighbour cells)")
-        _check_packing(grains, self.volume, "this box")
+        _check_packing(mix, self.volume, "this box")
 
     def summary(self) -> str:
         """One line of what the box is, in mm."""

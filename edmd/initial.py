@@ -9,22 +9,26 @@ from . import layout as lay
 from . import physics as ph
 from . import surfaces as sf
 from ._jit import jit
-from .params import ParameterError
+from .params import ParameterError, mixture_of
 
 
 @jit
-def _accept_non_overlapping(cand, n_wanted, sigma, lo, cell, ncell, periodic, box, out):
-    """Random sequential addition: accept candidates in order unless they overlap an accepted one.
+def _accept_non_overlapping(cand, radius, kind, wanted, lo, cell, ncell, periodic, box, out):
+    """Random sequential addition: accept candidates in order unless they overlap an accepted
+    one (contact at the sum of the two radii ``radius`` [m]) or their kind has its ``wanted``
+    number already.
 
-    Returns the number accepted (<= n_wanted) written to ``out``.
+    Returns the number accepted (<= wanted.sum()) written to ``out``.
     """
     head = np.full(ncell[0] * ncell[1] * ncell[2], -1, np.int64)
     nxt = np.full(cand.shape[0], -1, np.int64)
-    n = 0
-    s2 = sigma * sigma
+    need = wanted.copy()
+    n, n_wanted = 0, wanted.sum()
     for c in range(cand.shape[0]):
         if n == n_wanted:
             break
+        if need[kind[c]] == 0:
+            continue
         ci = np.empty(3, np.int64)
         for d in range(3):
             ci[d] = min(int((cand[c, d] - lo[d]) / cell[d]), ncell[d] - 1)
@@ -46,7 +50,8 @@ def _accept_non_overlapping(cand, n_wanted, sigma, lo, cell, ncell, periodic, bo
                             dx = ph.min_image(dx, box, 1.0 / box)
                             dy = ph.min_image(dy, box, 1.0 / box)
                             dz = ph.min_image(dz, box, 1.0 / box)
-                        if dx * dx + dy * dy + dz * dz < s2:
+                        sigma = radius[c] + radius[k]
+                        if dx * dx + dy * dy + dz * dz < sigma * sigma:
                             ok = False
                         k = nxt[k]
         if ok:
@@ -55,6 +60,7 @@ def _accept_non_overlapping(cand, n_wanted, sigma, lo, cell, ncell, periodic, bo
             head[idx] = c
             out[n] = c
             n += 1
+            need[kind[c]] -= 1
     return n
 
 
@@ -75,53 +81,69 @@ def _free_points(container, radius, rng, n, region):
 def random_positions(container, grains, rng, fillings=None) -> np.ndarray:
     """Uniform random non-overlapping positions (n, 3) [m] at a period boundary (phase 0).
 
-    ``fillings`` (K,) gives the number of grains in each compartment; ``None`` spreads them
-    uniformly over the whole container.
+    ``grains`` is a Grains or a Mixture: the species are placed largest first (random
+    sequential addition), and the positions returned in the grains' order (species by
+    species). ``fillings`` gives the number of grains in each compartment: (K,) for one
+    species, (K, n_species) for a mixture; ``None`` spreads them uniformly over the whole
+    container.
     """
-    r, n = grains.radius, grains.n_grains
+    mix = mixture_of(grains)
+    n, ns, r_max = mix.n_grains, mix.n_species, mix.largest_radius
     g = container.kernel_array()
-    margin = r * (1 + 1e-9)
+    margin = r_max * (1 + 1e-9)
+    counts = np.array(mix.counts)
     if lay.is_box(g):
-        regions = [((np.zeros(3), np.full(3, lay.size_x(g))), n)]
+        regions = [((np.zeros(3), np.full(3, lay.size_x(g))), counts)]
     else:
         half, mid = lay.piston_distance(g) / 2 - margin, lay.z_mid(g)
         if fillings is None:
             lx, ly = container.extent
             regions = [((np.array([margin, margin, mid - half]),
-                         np.array([lx - margin, ly - margin, mid + half])), n)]
+                         np.array([lx - margin, ly - margin, mid + half])), counts)]
         else:
-            fillings = np.asarray(fillings)
-            if fillings.shape != (container.n_compartments,) or fillings.sum() != n or \
-                    (fillings < 0).any():
-                raise ParameterError(f"fillings={fillings.tolist()} must be {container.n_compartments}"
-                                     f" non-negative integers summing to n_grains={n}")
+            K = container.n_compartments
+            given = np.asarray(fillings)
+            if given.shape == (K,) and ns == 1:
+                given = given[:, None]
+            if given.shape != (K, ns) or (given < 0).any() or \
+                    (given.sum(axis=0) != counts).any():
+                shape = f"{K}" if ns == 1 else f"{K} x {ns} (compartments x species)"
+                raise ParameterError(f"fillings={np.asarray(fillings).tolist()} must be {shape} "
+                                     f"non-negative integers summing to the counts {mix.counts}")
             regions = []
-            for (lo, hi), m in zip(container.compartment_boxes, fillings):
+            for (lo, hi), m in zip(container.compartment_boxes, given):
                 regions.append(((np.array([lo[0] + margin, lo[1] + margin, max(lo[2], mid - half)]),
                                  np.array([hi[0] - margin, hi[1] - margin, min(hi[2], mid + half)])),
-                                int(m)))
-    out = []
-    for region, m in regions:
+                                m.astype(np.int64)))
+    order = sorted(range(ns), key=lambda s: -mix.species[s].radius)      # largest first
+    radii = np.array([sp.radius for sp in mix.species])
+    out = [[] for _ in range(ns)]
+    for region, wanted in regions:
+        m = int(wanted.sum())
         if m == 0:
             continue
         lo, hi = region
-        cell = np.full(3, 2 * r)
+        cell = np.full(3, 2 * r_max)
         ncell = np.maximum(((hi - lo) // cell).astype(np.int64), 1)
         cell = (hi - lo) / ncell
         periodic = lay.is_box(g)
-        chosen = np.empty(0, np.int64)
+        chosen = None
         for attempt in range(8):
-            cand = _free_points(container, r, rng, 4 * m * (attempt + 1), region)
+            blocks = [(s, _free_points(container, radii[s], rng, 4 * int(wanted[s]) * (attempt + 1),
+                                       region)) for s in order if wanted[s] > 0]
+            cand = np.concatenate([b for _, b in blocks])
+            kind = np.concatenate([np.full(len(b), s, np.int64) for s, b in blocks])
             idx = np.empty(m, np.int64)
-            got = _accept_non_overlapping(cand, m, 2 * r, lo, cell, ncell, periodic,
-                                          lay.size_x(g), idx)
+            got = _accept_non_overlapping(cand, radii[kind], kind, wanted.astype(np.int64), lo,
+                                          cell, ncell, periodic, lay.size_x(g), idx)
             if got == m:
-                chosen = cand[idx]
+                chosen = idx
                 break
-        if len(chosen) != m:
+        if chosen is None:
             raise ParameterError(f"could not place {m} grains without overlap; lower n_grains")
-        out.append(chosen)
-    return np.concatenate(out)
+        for s in range(ns):
+            out[s].append(cand[chosen[kind[chosen] == s]])
+    return np.concatenate([p for s in range(ns) for p in out[s]])
 
 
 def random_velocities(n, scale, rng, zero_momentum=False) -> np.ndarray:

@@ -115,55 +115,64 @@ def _tangential_factor(mu, beta0, eps, gn, gt):
 
 
 @jit
-def collide_pair(vel, omega, i, j, nx, ny, nz, eps, mu, beta0, radius):
-    """Binary collision of equal spheres i and j with unit normal n from i to j.
+def collide_pair(vel, omega, i, j, nx, ny, nz, eps, mu, beta0, ri, rj, share_i, share_j):
+    """Binary collision of spheres i and j (radii ``ri``, ``rj`` [m]) with unit normal n from i to j.
 
-    The normal relative velocity is reversed and scaled by ``eps``; with friction ``mu > 0``
-    the tangential relative velocity of the contact points follows Walton's rule
-    (``g_t' = -beta g_t``, ``beta = min(beta0, -1 + mu (1 + eps)(1 + 1/q) |g_n|/|g_t|)``,
-    q = 2/5). Momentum is conserved exactly and, with friction, angular momentum about the
-    contact point. Returns False (and changes nothing) for a receding pair.
+    ``share_i`` = m_j / (m_i + m_j) and ``share_j`` = m_i / (m_i + m_j) are the parts of the
+    relative velocity's change that each grain takes (both 1/2 for equal masses). The normal
+    relative velocity is reversed and scaled by ``eps``; with friction ``mu > 0`` the tangential
+    relative velocity of the contact points follows Walton's rule (``g_t' = -beta g_t``,
+    ``beta = min(beta0, -1 + mu (1 + eps)(1 + 1/q) |g_n|/|g_t|)``, q = 2/5, the same for any
+    masses and radii since every sphere's moment of inertia is q m R^2). Momentum is conserved
+    exactly and, with friction, angular momentum about the contact point. Returns False (and
+    changes nothing) for a receding pair.
     """
     vn = (vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny + (vel[i, 2] - vel[j, 2]) * nz
     if vn <= 0.0:
         return False
-    # impulse on i per unit mass: p = -(1+eps)/2 vn n - q/(1+q) (1+beta)/2 g_t
-    a = 0.5 * (1.0 + eps) * vn
+    # impulse J on i per unit mass of i (p) and of j (r, applied with the opposite sign):
+    # J / m = -share (1 + eps) vn n - share q/(1+q) (1+beta) g_t
+    a = share_i * (1.0 + eps) * vn
+    b = share_j * (1.0 + eps) * vn
     px, py, pz = -a * nx, -a * ny, -a * nz
+    rx, ry, rz = -b * nx, -b * ny, -b * nz
     if mu > 0.0:     # smooth spheres never read their spins (one cache line less per grain)
-        # relative velocity of the contact points: g = v_i - v_j + R (w_i + w_j) x n
-        wx = omega[i, 0] + omega[j, 0]
-        wy = omega[i, 1] + omega[j, 1]
-        wz = omega[i, 2] + omega[j, 2]
-        gx = vel[i, 0] - vel[j, 0] + radius * (wy * nz - wz * ny)
-        gy = vel[i, 1] - vel[j, 1] + radius * (wz * nx - wx * nz)
-        gz = vel[i, 2] - vel[j, 2] + radius * (wx * ny - wy * nx)
+        # relative velocity of the contact points: g = v_i - v_j + (R_i w_i + R_j w_j) x n
+        c = rj / ri
+        wx = omega[i, 0] + c * omega[j, 0]
+        wy = omega[i, 1] + c * omega[j, 1]
+        wz = omega[i, 2] + c * omega[j, 2]
+        gx = vel[i, 0] - vel[j, 0] + ri * (wy * nz - wz * ny)
+        gy = vel[i, 1] - vel[j, 1] + ri * (wz * nx - wx * nz)
+        gz = vel[i, 2] - vel[j, 2] + ri * (wx * ny - wy * nx)
         gtx, gty, gtz = gx - vn * nx, gy - vn * ny, gz - vn * nz
         gt = math.sqrt(gtx * gtx + gty * gty + gtz * gtz)
         ft = _tangential_factor(mu, beta0, eps, vn, gt)
         if ft > 0.0:
             q = INERTIA_FACTOR
-            s = 0.5 * q / (1.0 + q) * ft
+            s = share_i * q / (1.0 + q) * ft
             px -= s * gtx
             py -= s * gty
             pz -= s * gtz
-            # both spheres get the same spin change: R (n x p) / (q R^2)
-            k = 1.0 / (q * radius)
-            dwx = k * (ny * pz - nz * py)
-            dwy = k * (nz * px - nx * pz)
-            dwz = k * (nx * py - ny * px)
-            omega[i, 0] += dwx
-            omega[i, 1] += dwy
-            omega[i, 2] += dwz
-            omega[j, 0] += dwx
-            omega[j, 1] += dwy
-            omega[j, 2] += dwz
+            s = share_j * q / (1.0 + q) * ft
+            rx -= s * gtx
+            ry -= s * gty
+            rz -= s * gtz
+            # spin changes R (n x J) / (q m R^2) of each sphere
+            k = 1.0 / (q * ri)
+            omega[i, 0] += k * (ny * pz - nz * py)
+            omega[i, 1] += k * (nz * px - nx * pz)
+            omega[i, 2] += k * (nx * py - ny * px)
+            k = 1.0 / (q * rj)
+            omega[j, 0] += k * (ny * rz - nz * ry)
+            omega[j, 1] += k * (nz * rx - nx * rz)
+            omega[j, 2] += k * (nx * ry - ny * rx)
     vel[i, 0] += px
     vel[i, 1] += py
     vel[i, 2] += pz
-    vel[j, 0] -= px
-    vel[j, 1] -= py
-    vel[j, 2] -= pz
+    vel[j, 0] -= rx
+    vel[j, 1] -= ry
+    vel[j, 2] -= rz
     return True
 
 

@@ -52,16 +52,17 @@ def split_parameters(parameters):
 
 
 def _check_inside(container, grains, positions, time) -> None:
-    """Raise ParameterError unless every grain is at least a radius from every wall at ``time``."""
+    """Raise ParameterError unless every grain is at least its radius from every wall at ``time``."""
     g = container.kernel_array()
     zb, zt = (sf.piston_state(float(time), side, g)[0] for side in (0, 1))
-    gap = sf.clearances(positions, g, zb, zt) - grains.radius
-    bad = np.flatnonzero(~(gap >= -1e-9 * grains.radius))
+    radius = mixture_of(grains).per_grain("radius")
+    gap = sf.clearances(positions, g, zb, zt) - radius
+    bad = np.flatnonzero(~(gap >= -1e-9 * radius))
     if bad.size:
         i = int(bad[0])
         raise ParameterError(
             f"positions: grain {i} at {positions[i].tolist()} m is {-gap[i]:.3g} m too close to a "
-            f"wall (or outside): every grain must be at least a radius ({grains.radius:g} m) from "
+            f"wall (or outside): every grain must be at least its radius ({radius[i]:g} m) from "
             f"every wall of the {type(container).__name__} at time={time} s ({bad.size} grains "
             "are not)")
 
@@ -73,8 +74,8 @@ class Simulation:
     ----------
     container : SpaceGrainsCell or PeriodicBox
         The geometry.
-    grains : Grains
-        The grain parameters.
+    grains : Grains or Mixture
+        The grain parameters: identical grains, or several species.
     seed : int or numpy.random.Generator, optional
         Seed of the initial state; if omitted one is drawn from the operating system's entropy
         and kept as :attr:`seed` (and in the run file), so that the run can be repeated.
@@ -91,13 +92,13 @@ class Simulation:
         Extra keyword arguments of the engine class.
     """
 
-    def __init__(self, container, grains: Grains, *, seed=None, engine="event", fillings=None,
+    def __init__(self, container, grains: Grains | Mixture, *, seed=None, engine="event", fillings=None,
                  positions=None, velocities=None, angular_velocities=None, time=0.0,
                  engine_options=None):
         if not isinstance(container, tuple(CONTAINERS.values())):
             raise ParameterError(f"container={container!r} must be one of {sorted(CONTAINERS)}")
-        if not isinstance(grains, Grains):
-            raise ParameterError(f"grains={grains!r} must be an edmd.Grains")
+        if not isinstance(grains, (Grains, Mixture)):
+            raise ParameterError(f"grains={grains!r} must be an edmd.Grains or an edmd.Mixture")
         container.check_grains(grains)
         cls = engine_class(engine)
         if seed is None:   # draw one, so that every run can be repeated from its record
@@ -260,10 +261,19 @@ class Simulation:
 
     def kinetic_energy(self) -> float:
         """Kinetic energy of translation and rotation [J]."""
-        g = self.grains
-        v2 = float(np.sum(self.engine.velocities**2))
-        w2 = float(np.sum(self.engine.omega**2))
-        return 0.5 * g.mass * v2 + 0.5 * INERTIA_FACTOR * g.mass * g.radius**2 * w2
+        g, v, w = self.grains, self.engine.velocities, self.engine.omega
+        if isinstance(g, Grains):
+            v2, w2 = float(np.sum(v**2)), float(np.sum(w**2))
+            return 0.5 * g.mass * v2 + 0.5 * INERTIA_FACTOR * g.mass * g.radius**2 * w2
+        m, r = g.per_grain("mass"), g.per_grain("radius")
+        return float(0.5 * np.sum(m * np.sum(v**2, axis=1))
+                     + 0.5 * INERTIA_FACTOR * np.sum(m * r * r * np.sum(w**2, axis=1)))
+
+    def species_temperatures(self) -> np.ndarray:
+        """(n_species,) translational granular temperature m <v^2> / 3 [J] of each species."""
+        mix = mixture_of(self.grains)
+        e = mix.per_grain("mass") * np.sum(self.engine.velocities**2, axis=1) / 3.0
+        return np.bincount(mix.species_index, weights=e) / np.array(mix.counts)
 
     def metadata(self) -> dict:
         """Parameters of this simulation as plain values."""

@@ -19,7 +19,8 @@ from .. import physics as ph
 from .. import surfaces as sf
 from .base import LazyEngine
 from .event import kernel as k
-from .event.engine import StalledRunError, _counter_dict, kernel_params
+from ..params import mixture_of
+from .event.engine import StalledRunError, _counter_dict, kernel_params, species_collisions
 
 
 class OracleEngine(LazyEngine):
@@ -34,9 +35,10 @@ class OracleEngine(LazyEngine):
         n = grains.n_grains
         self.container, self.grains = container, grains
         self.geom = container.kernel_array()
-        p = kernel_params(grains, container)
-        self.eps, self.eps_wall, self.mu = p[k.P_EPS], p[k.P_EPS_WALL], p[k.P_MU]
-        self.beta0, self.radius, self.tc = p[k.P_BETA0], p[k.P_RADIUS], p[k.P_TC]
+        mix = mixture_of(grains)
+        self.p = kernel_params(grains, container)
+        self.radius, self.species = mix.per_grain("radius"), mix.species_index
+        self.ns = mix.n_species
         self.periodic = lay.is_box(self.geom)
         self.field = bool(fd.has_field(self.geom))
         self.pos = np.array(positions, dtype=float).reshape(n, 3)
@@ -51,7 +53,7 @@ class OracleEngine(LazyEngine):
         self.count = np.zeros(n, np.int64)
         self.pfrom = (np.full((n, 2), self.time) if piston_progress is None
                       else np.array(piston_progress, dtype=float).reshape(n, 2))
-        self.counters = np.zeros(k.C_SIZE, np.int64)
+        self.counters = np.zeros(k.C_SIZE + self.ns**2, np.int64)
         self.log_size = log_size
         self.log: list[tuple] = []
         self.calendar = SortedList()
@@ -65,10 +67,10 @@ class OracleEngine(LazyEngine):
 
     def _predict(self, g, t_now, pairs_from=0):
         """Schedule every future event of grain g (pairs with grains >= pairs_from, or all)."""
-        sigma = 2 * self.radius
         p, v, tu = self.pos, self.vel, self.t_upd
         for j in range(pairs_from, len(self.pos)):
             if j != g:
+                sigma = self.radius[g] + self.radius[j]
                 if self.field:
                     t = fd.pair_contact_time(*p[g], *v[g], tu[g], *p[j], *v[j], tu[j], sigma,
                                              self.geom)
@@ -80,6 +82,7 @@ class OracleEngine(LazyEngine):
             # the minimum image chosen now is the colliding one for any contact before the
             # pair's separation can change by L/2 - sigma: re-predict before that
             v_rel = 2.0 * 2.0 * np.sqrt((self.vel**2).sum(axis=1).max())
+            sigma = 2.0 * self.radius.max()
             dt = (0.5 * lay.size_x(self.geom) - sigma) / max(v_rel, 1e-300)
             self._schedule(t_now + dt, ph.EV_HORIZON, g, -1, t_now)
             return
@@ -88,7 +91,7 @@ class OracleEngine(LazyEngine):
         if self.field:         # every search ends a drive period after the lazy state
             self._schedule(stop, ph.EV_HORIZON, g, -1, t_now)
         t, kind, code = sf.wall_contact_time(x[0], x[1], x[2], v[0], v[1], v[2], t0, stop,
-                                             self.geom, self.radius)
+                                             self.geom, self.radius[g])
         if t < math.inf:
             self._schedule(t, kind, g, code, t_now)
         for side in range(2):
@@ -102,7 +105,7 @@ class OracleEngine(LazyEngine):
         stop = self._stop(g)
         t, progress, found = sf.piston_contact_time(self.pos[g, 2], self.vel[g, 2], self.t_upd[g],
                                                     side, self.pfrom[g, side], stop,
-                                                    self.geom, self.radius)
+                                                    self.geom, self.radius[g])
         self.pfrom[g, side] = progress
         if t < math.inf and t <= stop:
             self._schedule(t, ph.EV_PISTON if found else ph.EV_HORIZON, g, side, t_now)
@@ -123,6 +126,23 @@ class OracleEngine(LazyEngine):
     def _record(self, t, kind, i, j):
         if len(self.log) < self.log_size:
             self.log.append((t, kind, i, j))
+
+    def _pair(self, a, b):
+        """(eps, mu, beta0, tc, share of a) of the ordered species pair (a, b)."""
+        r = k.pair_row(self.p, a, b)
+        return tuple(float(self.p[r + f]) for f in (k.PP_EPS, k.PP_MU, k.PP_BETA0, k.PP_TC,
+                                                     k.PP_SHARE))
+
+    def _walls(self, a):
+        """(eps, mu, beta0, tc) of species a against the walls."""
+        r = k.species_row(self.p, a)
+        return tuple(float(self.p[r + f]) for f in (k.SP_EPS_WALL, k.SP_MU_WALL,
+                                                     k.SP_BETA0_WALL, k.SP_TC_WALL))
+
+    @property
+    def species_collisions(self) -> np.ndarray:
+        """(n_species, n_species) grain-grain collisions between species (symmetric)."""
+        return species_collisions(self.counters, self.ns)
 
     # -- running --------------------------------------------------------------------------------
     def advance(self, t_end: float) -> None:
@@ -151,13 +171,16 @@ class OracleEngine(LazyEngine):
             if kind == ph.EV_PAIR:
                 self._move(i, t)
                 self._move(j, t)
-                e, elastic = ph.restitution_with_tc(self.eps, t, self.t_last[i], self.t_last[j],
-                                                    self.tc)
+                a, b = self.species[i], self.species[j]
+                eps, mu, beta0, tc, share_i = self._pair(a, b)
+                share_j = self._pair(b, a)[-1]
+                e, elastic = ph.restitution_with_tc(eps, t, self.t_last[i], self.t_last[j], tc)
                 n = ph.pair_normal(self.pos, i, j, self.geom)
-                if ph.collide_pair(self.vel, self.omega, i, j, *n, e, self.mu, self.beta0,
-                                   self.radius):
+                if ph.collide_pair(self.vel, self.omega, i, j, *n, e, mu, beta0, self.radius[i],
+                                   self.radius[j], share_i, share_j):
                     self.counters[k.C_PAIR] += 1
                     self.counters[k.C_TC] += elastic
+                    self.counters[k.C_SIZE + min(a, b) * self.ns + max(a, b)] += 1
                     self._record(t, kind, min(i, j), max(i, j))
                 self._touch(i, t)
                 self._touch(j, t)
@@ -165,20 +188,19 @@ class OracleEngine(LazyEngine):
                 self._predict(j, t)
                 continue
             self._move(i, t)
-            e, elastic = ph.restitution_with_tc(self.eps_wall, t, self.t_last[i], self.t_last[i],
-                                                self.tc)
+            eps, mu, beta0, tc = self._walls(self.species[i])
+            e, elastic = ph.restitution_with_tc(eps, t, self.t_last[i], self.t_last[i], tc)
             if kind == ph.EV_PISTON:
-                vp, v_min = sf.piston_contact_speeds(t, j, self.geom, self.tc)
-                hit = ph.collide_piston(self.vel, self.omega, i, j, vp, v_min, e, self.mu,
-                                        self.beta0, self.radius)
+                vp, v_min = sf.piston_contact_speeds(t, j, self.geom, tc)
+                hit = ph.collide_piston(self.vel, self.omega, i, j, vp, v_min, e, mu, beta0,
+                                        self.radius[i])
                 self.counters[k.C_PISTON] += hit
             else:
                 n = sf.wall_normal(*self.pos[i], kind, j, self.geom)
-                hit = ph.collide_wall(self.vel, self.omega, i, *n, 0.0, e, self.mu, self.beta0,
-                                      self.radius)
+                hit = ph.collide_wall(self.vel, self.omega, i, *n, 0.0, e, mu, beta0,
+                                      self.radius[i])
                 if hit and self.field:
-                    ph.leave_at_least(self.vel, i, *n, sf.wall_leave_speed(*n, t, self.geom,
-                                                                           self.tc))
+                    ph.leave_at_least(self.vel, i, *n, sf.wall_leave_speed(*n, t, self.geom, tc))
                 self.counters[k.C_WALL if kind == ph.EV_WALL else k.C_EDGE] += hit
             if hit:
                 self.counters[k.C_TC] += elastic

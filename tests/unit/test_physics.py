@@ -24,7 +24,7 @@ def _unit(v):
 def _collide(v1, v2, w1, w2, n, eps, mu=0.0, beta0=0.35):
     vel = np.array([v1, v2], float)
     omega = np.array([w1, w2], float)
-    done = ph.collide_pair(vel, omega, 0, 1, *n, eps, mu, beta0, R)
+    done = ph.collide_pair(vel, omega, 0, 1, *n, eps, mu, beta0, R, R, 0.5, 0.5)
     return done, vel, omega
 
 

@@ -7,7 +7,7 @@ import numpy as np
 
 from ... import layout as lay
 from ... import physics as ph
-from ...params import ParameterError
+from ...params import ParameterError, mixture_of
 from .. import cells
 from ..base import LazyEngine
 from . import kernel as k
@@ -29,6 +29,7 @@ class StalledRunError(RuntimeError):
 
 
 def _counter_dict(c: np.ndarray) -> dict:
+    """The common ``stats`` of the event-driven engines' counters."""
     return {"events": int(c[k.C_EVENTS]), "collisions": int(c[k.C_PAIR]),
             "wall_collisions": int(c[k.C_WALL] + c[k.C_EDGE]),
             "edge_collisions": int(c[k.C_EDGE]), "piston_collisions": int(c[k.C_PISTON]),
@@ -37,17 +38,35 @@ def _counter_dict(c: np.ndarray) -> dict:
 
 
 def kernel_params(grains, container, stall_events=k.STALL_EVENTS) -> np.ndarray:
-    """The float parameter array of the kernels: restitutions, friction, radius, TC time and
-    the number of events without the clock moving that declares a stall."""
-    p = np.zeros(k.P_SIZE)
-    p[k.P_EPS] = grains.restitution
-    p[k.P_EPS_WALL] = grains.effective_wall_restitution
-    p[k.P_MU] = grains.friction
-    p[k.P_BETA0] = grains.tangential_restitution
-    p[k.P_RADIUS] = grains.radius
-    p[k.P_TC] = grains.tc_for(container.impact_speed)
-    p[k.P_STALL] = stall_events
+    """The float parameter array of the kernels: the number of events without the clock
+    moving that declares a stall, each species' wall material and TC time, and each pair of
+    species' restitution, friction, TC time and mass shares (``grains``: Grains or Mixture)."""
+    mix = mixture_of(grains)
+    ns = mix.n_species
+    tc = mix.tc_table(container.impact_speed)
+    eps, mu, beta0 = (mix.pair_table(name) for name in ("restitution", "friction",
+                                                        "tangential_restitution"))
+    p = np.zeros(k.P_HEAD + ns * k.SP_SIZE + ns * ns * k.PP_SIZE)
+    p[k.P_STALL], p[k.P_SPECIES] = stall_events, ns
+    for a, g in enumerate(mix.species):
+        r = k.species_row(p, a)
+        p[r + k.SP_EPS_WALL] = g.effective_wall_restitution
+        p[r + k.SP_MU_WALL] = g.friction
+        p[r + k.SP_BETA0_WALL] = g.tangential_restitution
+        p[r + k.SP_TC_WALL] = tc[a, a]
+        for b, h in enumerate(mix.species):
+            r = k.pair_row(p, a, b)
+            p[r + k.PP_EPS], p[r + k.PP_MU], p[r + k.PP_BETA0] = eps[a, b], mu[a, b], beta0[a, b]
+            p[r + k.PP_TC] = tc[a, b]
+            p[r + k.PP_SHARE] = h.mass / (g.mass + h.mass)
     return p
+
+
+def species_collisions(counters: np.ndarray, n_species: int) -> np.ndarray:
+    """(n_species, n_species) symmetric grain-grain collision counts between species from an
+    event engine's counters."""
+    upper = counters[k.C_SIZE:k.C_SIZE + n_species * n_species].reshape(n_species, n_species)
+    return upper + np.triu(upper, 1).T
 
 
 class EventEngine(LazyEngine):
@@ -82,6 +101,7 @@ class EventEngine(LazyEngine):
             raise ParameterError(f"cell_factor={cell_factor!r} must be >= 1 (cells of one diameter)")
         self.cell_factor = float(cell_factor)
         self.container, self.grains = container, grains
+        mix = mixture_of(grains)
         self.geom = container.kernel_array()
         self.params = kernel_params(grains, container, stall_events)
         # C-contiguous copies, moved below into one huge-page block: the kernel works on raw
@@ -98,27 +118,31 @@ class EventEngine(LazyEngine):
         self.count = np.zeros(n, INDEX)
         self.pfrom = (np.full((n, 2), self.time) if piston_progress is None
                       else np.array(piston_progress, dtype=np.float64, order="C").reshape(n, 2))
-        self.counters = np.zeros(k.C_SIZE, np.int64)
+        self.counters = np.zeros(k.C_SIZE + mix.n_species**2, np.int64)
         self.event_log = np.zeros((log_size, 4))
         self._log_len = np.zeros(1, np.int64)
+        self.radius = np.ascontiguousarray(mix.per_grain("radius"))
+        self.species = mix.species_index.astype(INDEX)
         self.S = k.GrainArrays(self.pos, self.vel, self.omega, self.t_upd, self.t_last,
-                               self.count, self.pfrom)
+                               self.count, self.pfrom, self.radius, self.species)
         self.periodic = bool(lay.is_box(self.geom))
         self.C = self._make_cells()
         k.build_cells(self.S, self.C, self.periodic)
         self.E = k.EventArrays(np.empty(n), np.empty(n, INDEX), np.empty(n, INDEX),
                                np.empty(n, INDEX), np.empty(n), np.empty(n, INDEX))
         self.S, self.C, self.E, self.Q = on_huge_pages(self.S, self.C, self.E, new_queue(n))
-        self.pos, self.vel, self.omega, self.t_upd, self.t_last, self.count, self.pfrom = self.S
+        (self.pos, self.vel, self.omega, self.t_upd, self.t_last, self.count, self.pfrom,
+         self.radius, self.species) = self.S
         k.predict_all(self.S, self.C, self.E, self.time, self.geom, self.params, self.periodic)
 
     def _make_cells(self) -> k.CellArrays:
-        """Cells at least one diameter wide covering the container's largest extent."""
-        g, sigma, n = self.geom, 2 * self.grains.radius, self.pos.shape[0]
+        """Cells at least the largest diameter wide covering the container's largest extent."""
+        g, sigma, n = self.geom, 2 * mixture_of(self.grains).largest_radius, self.pos.shape[0]
         # a periodic box needs five cells per axis: the 27 scanned cells are then distinct
         lo, ncell, size = cells.grid(g, self.cell_factor * sigma, 5 if self.periodic else 1)
         if self.periodic and np.any(size < sigma):
-            raise ParameterError(f"length={lay.size_x(g)!r} must be >= five grain diameters")
+            raise ParameterError(f"length={lay.size_x(g)!r} must be >= five (largest) grain "
+                                 "diameters")
         return k.CellArrays(np.empty((n, 3), INDEX), np.empty(int(np.prod(ncell)), INDEX),
                             np.empty(n, INDEX), np.empty(n, INDEX), ncell, size, lo,
                             np.empty(27, INDEX))
@@ -158,12 +182,19 @@ class EventEngine(LazyEngine):
         self.time = float(t_end)
 
     @property
+    def species_collisions(self) -> np.ndarray:
+        """(n_species, n_species) grain-grain collisions between species since the engine
+        was built (symmetric)."""
+        return species_collisions(self.counters, mixture_of(self.grains).n_species)
+
+    @property
     def logged_events(self) -> np.ndarray:
         """(m, 4) array of the recorded physical events: time, type, i, j (or wall code)."""
         return self.event_log[: self._log_len[0]].copy()
 
     def metadata(self) -> dict:
         """The engine's derived parameters as plain values (SI units)."""
-        return {"event.tc": float(self.params[k.P_TC]), "event.cell_factor": self.cell_factor,
+        return {"event.tc": mixture_of(self.grains).tc_for(self.container.impact_speed),
+                "event.cell_factor": self.cell_factor,
                 "event.cells": tuple(int(c) for c in self.C.ncell)}
 

@@ -28,19 +28,38 @@ from .. import cells
 from . import queue as q
 from .linked_lists import INDEX, link, unlink
 
-GrainArrays = namedtuple("GrainArrays", "pos vel omega t_upd t_last count pfrom")
+GrainArrays = namedtuple("GrainArrays", "pos vel omega t_upd t_last count pfrom radius species")
 CellArrays = namedtuple("CellArrays", "gcell head nxt prv ncell size origin firsts")
 EventArrays = namedtuple("EventArrays", "t kind code pc cr_t cr_code")
 
-# indices of the float parameter array
-P_EPS, P_EPS_WALL, P_MU, P_BETA0, P_RADIUS, P_TC, P_STALL, P_SIZE = range(8)
+# the float parameter array: a header, then a row of SP_SIZE numbers for each species (its
+# grains against walls), then a row of PP_SIZE numbers for each ordered pair of species (a, b)
+P_STALL, P_SPECIES, P_HEAD = range(3)
+SP_EPS_WALL, SP_MU_WALL, SP_BETA0_WALL, SP_TC_WALL, SP_SIZE = range(5)
+#: PP_SHARE of (a, b): m_b / (m_a + m_b), the part of the pair's relative velocity change
+#: that the grain of species a takes (1/2 for equal masses)
+PP_EPS, PP_MU, PP_BETA0, PP_TC, PP_SHARE, PP_SIZE = range(6)
 # indices of the counters array
 (C_EVENTS, C_PAIR, C_WALL, C_EDGE, C_PISTON, C_CELL, C_HORIZON, C_STALE, C_TC,
  C_SIZE) = range(10)
+# ... followed by the grain-grain collisions of each pair of species a <= b, at C_SIZE + a n + b
 # exit status of advance()
 STATUS_OK, STATUS_STALLED, STATUS_BUDGET = 0, 1, 2
 #: Default number of consecutive events without the clock moving that declares a stall.
 STALL_EVENTS = 1_000_000
+
+
+@jit_inline
+def species_row(params, s):
+    """Index in ``params`` of species s's row (walls)."""
+    return P_HEAD + s * SP_SIZE
+
+
+@jit_inline
+def pair_row(params, a, b):
+    """Index in ``params`` of the row of the ordered species pair (a, b)."""
+    ns = int(params[P_SPECIES])
+    return P_HEAD + ns * SP_SIZE + (a * ns + b) * PP_SIZE
 
 
 # -- unowned views: numba reference-counts every array it passes around with atomic
@@ -82,7 +101,7 @@ def _unowned_state(S, C, E):
     """The state tuples rebuilt from unowned views of the same (C-contiguous) arrays."""
     S = GrainArrays(_unowned_f(S.pos), _unowned_f(S.vel), _unowned_f(S.omega),
                     _unowned_f(S.t_upd), _unowned_f(S.t_last), _unowned_n(S.count),
-                    _unowned_f(S.pfrom))
+                    _unowned_f(S.pfrom), _unowned_f(S.radius), _unowned_n(S.species))
     C = CellArrays(_unowned_n(C.gcell), _unowned_n(C.head), _unowned_n(C.nxt),
                    _unowned_n(C.prv), _unowned_i(C.ncell), _unowned_f(C.size),
                    _unowned_f(C.origin), _unowned_n(C.firsts))
@@ -194,11 +213,12 @@ def _wrap(c, n, periodic):
 
 
 @jit_inline
-def _scan_pairs(S, C, E, g, t_now, geom, sigma, periodic, x0, x1, y0, y1, z0, z1):
+def _scan_pairs(S, C, E, g, t_now, geom, periodic, x0, x1, y0, y1, z0, z1):
     """Offer grain g every partner in the cell block [x0, x1] x [y0, y1] x [z0, z1], given as
-    offsets (-1, 0 or 1) from g's cell."""
+    offsets (-1, 0 or 1) from g's cell (contact at the sum of the two radii)."""
     best, partner = E.t[g], -1
-    pos, vel, t_upd, nxt = S.pos, S.vel, S.t_upd, C.nxt
+    pos, vel, t_upd, nxt, radius = S.pos, S.vel, S.t_upd, C.nxt, S.radius
+    ri = radius[g]
     xi, yi, zi = pos[g, 0], pos[g, 1], pos[g, 2]
     ui, vi, wi, ti = vel[g, 0], vel[g, 1], vel[g, 2], t_upd[g]
     box = lay.size_x(geom) if periodic else 0.0
@@ -234,7 +254,7 @@ def _scan_pairs(S, C, E, g, t_now, geom, sigma, periodic, x0, x1, y0, y1, z0, z1
                 if k != g:
                     t = fd.pair_contact_time(
                         xi, yi, zi, ui, vi, wi, ti, pos[k, 0], pos[k, 1], pos[k, 2],
-                        vel[k, 0], vel[k, 1], vel[k, 2], t_upd[k], sigma, geom)
+                        vel[k, 0], vel[k, 1], vel[k, 2], t_upd[k], ri + radius[k], geom)
                     if t < best:
                         best, partner = t, k
                 k = nxt[k]
@@ -245,7 +265,8 @@ def _scan_pairs(S, C, E, g, t_now, geom, sigma, periodic, x0, x1, y0, y1, z0, z1
                 if k != g:
                     t = ph.pair_contact_time_scalar(
                         xi, yi, zi, ui, vi, wi, ti, pos[k, 0], pos[k, 1], pos[k, 2],
-                        vel[k, 0], vel[k, 1], vel[k, 2], t_upd[k], box, inv_box, sigma, t_now)
+                        vel[k, 0], vel[k, 1], vel[k, 2], t_upd[k], box, inv_box, ri + radius[k],
+                        t_now)
                     if t < best:
                         best, partner = t, k
                 k = nxt[k]
@@ -257,10 +278,10 @@ def _scan_pairs(S, C, E, g, t_now, geom, sigma, periodic, x0, x1, y0, y1, z0, z1
 
 
 @jit_inline
-def _predict_walls(S, E, g, geom, radius):
+def _predict_walls(S, E, g, geom):
     """Offer grain g the side walls, partitions, edges and pistons (a cell, not a box). In a
     field, every search ends a drive period after the lazy state (an ``EV_HORIZON`` there)."""
-    t0 = S.t_upd[g]
+    t0, radius = S.t_upd[g], S.radius[g]
     if fd.has_field(geom) and t0 + lay.period(geom) < E.t[g]:
         E.t[g], E.kind[g], E.code[g] = t0 + lay.period(geom), ph.EV_HORIZON, -1
     t, wk, wc = sf.wall_contact_time(S.pos[g, 0], S.pos[g, 1], S.pos[g, 2], S.vel[g, 0],
@@ -279,13 +300,12 @@ def _predict_walls(S, E, g, geom, radius):
 @jit_inline
 def predict(S, C, E, g, t_now, geom, params, periodic):
     """Find the earliest main event and the next crossing of grain g (heap not updated)."""
-    radius = params[P_RADIUS]
     E.t[g] = ph.INF
     E.kind[g] = ph.EV_NONE
     E.code[g] = -1
-    _scan_pairs(S, C, E, g, t_now, geom, 2.0 * radius, periodic, -1, 1, -1, 1, -1, 1)
+    _scan_pairs(S, C, E, g, t_now, geom, periodic, -1, 1, -1, 1, -1, 1)
     if not periodic:
-        _predict_walls(S, E, g, geom, radius)
+        _predict_walls(S, E, g, geom)
     E.t[g] = max(E.t[g], t_now)
     _predict_crossing(S, C, E, g, periodic, t_now, geom)
 
@@ -311,8 +331,7 @@ def _cross(S, C, E, g, t_now, geom, params, periodic):
     else:
         lo2 = hi2 = step
     before = E.t[g]
-    _scan_pairs(S, C, E, g, t_now, geom, 2.0 * params[P_RADIUS], periodic,
-                lo0, hi0, lo1, hi1, lo2, hi2)
+    _scan_pairs(S, C, E, g, t_now, geom, periodic, lo0, hi0, lo1, hi1, lo2, hi2)
     if E.t[g] < before:
         E.t[g] = max(E.t[g], t_now)
     _predict_crossing(S, C, E, g, periodic, t_now, geom)
@@ -369,8 +388,7 @@ def advance(S, C, E, Q, t_end, geom, params, periodic, counters, log, log_len, b
         q.rebuild(Q, E.t, E.cr_t)
     geom, params, counters = _unowned_f(geom), _unowned_f(params), _unowned_i(counters)
     log, log_len = _unowned_f(log), _unowned_i(log_len)
-    eps, eps_wall = params[P_EPS], params[P_EPS_WALL]
-    mu, beta0, radius, tc = params[P_MU], params[P_BETA0], params[P_RADIUS], params[P_TC]
+    ns = int(params[P_SPECIES])
     t_prev = -ph.INF
     still = 0
     stop = counters[C_EVENTS] + budget
@@ -403,11 +421,17 @@ def advance(S, C, E, Q, t_end, geom, params, periodic, counters, log, log_len, b
             else:
                 _move(S, g, t, geom)
                 _move(S, k, t, geom)
-                e, elastic = ph.restitution_with_tc(eps, t, S.t_last[g], S.t_last[k], tc)
+                a, b = S.species[g], S.species[k]
+                r, r_back = pair_row(params, a, b), pair_row(params, b, a)
+                e, elastic = ph.restitution_with_tc(params[r + PP_EPS], t, S.t_last[g],
+                                                    S.t_last[k], params[r + PP_TC])
                 nx, ny, nz = ph.pair_normal(S.pos, g, k, geom)
-                if ph.collide_pair(S.vel, S.omega, g, k, nx, ny, nz, e, mu, beta0, radius):
+                if ph.collide_pair(S.vel, S.omega, g, k, nx, ny, nz, e, params[r + PP_MU],
+                                   params[r + PP_BETA0], S.radius[g], S.radius[k],
+                                   params[r + PP_SHARE], params[r_back + PP_SHARE]):
                     counters[C_PAIR] += 1
                     counters[C_TC] += elastic
+                    counters[C_SIZE + min(a, b) * ns + max(a, b)] += 1
                     _log(log, log_len, t, kind, min(g, k), max(g, k))
                 _touched(S, g, t, periodic)
                 _touched(S, k, t, periodic)
@@ -419,7 +443,11 @@ def advance(S, C, E, Q, t_end, geom, params, periodic, counters, log, log_len, b
                 S.count[g] += 1
         else:   # wall, edge or piston
             _move(S, g, t, geom)
-            e, elastic = ph.restitution_with_tc(eps_wall, t, S.t_last[g], S.t_last[g], tc)
+            r = species_row(params, S.species[g])
+            tc, mu, beta0 = params[r + SP_TC_WALL], params[r + SP_MU_WALL], params[r + SP_BETA0_WALL]
+            radius = S.radius[g]
+            e, elastic = ph.restitution_with_tc(params[r + SP_EPS_WALL], t, S.t_last[g],
+                                                S.t_last[g], tc)
             if kind == ph.EV_PISTON:
                 vp, v_min = sf.piston_contact_speeds(t, code, geom, tc)
                 hit = ph.collide_piston(S.vel, S.omega, g, code, vp, v_min, e, mu, beta0, radius)

@@ -88,7 +88,7 @@ def random_positions(container, grains, rng, fillings=None) -> np.ndarray:
     container.
     """
     mix = mixture_of(grains)
-    n, ns, r_max = mix.n_grains, mix.n_species, mix.largest_radius
+    ns, r_max = mix.n_species, mix.largest_radius
     g = container.kernel_array()
     margin = r_max * (1 + 1e-9)
     counts = np.array(mix.counts)

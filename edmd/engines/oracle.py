@@ -17,9 +17,9 @@ from .. import field as fd
 from .. import layout as lay
 from .. import physics as ph
 from .. import surfaces as sf
+from ..params import mixture_of
 from .base import LazyEngine
 from .event import kernel as k
-from ..params import mixture_of
 from .event.engine import StalledRunError, _counter_dict, kernel_params, species_collisions
 
 

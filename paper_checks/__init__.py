@@ -6,9 +6,9 @@ Run ``python -m paper_checks NAME [--quick] [--out DIR] [--jobs J]``; NAME is on
 CHECKS = ("criterion", "fig1_ks", "fig4_fillings", "fig5_md_diagram", "fig6_flux", "eq10_flux_matrix",
           "fig7_iterative", "fig8_theory", "fig9_convergence")
 #: Checks not in ``all``: the calibration map and the soft-sphere cross-check in clusters (hours
-#: of CPU in full mode), the ground experiments under gravity and the partitions' thickness
-#: (beyond the paper).
+#: of CPU in full mode), the ground experiments under gravity, the partitions' thickness and
+#: the kinetic theory of binary mixtures (beyond the paper).
 EXTRA_CHECKS = ("calibrate", "soft_clusters", "soft_gas", "ground_eggers", "ground_fountain", "ground_row",
-                "thickness")
+                "thickness", "mixture_kinetics")
 
 __all__ = ["CHECKS", "EXTRA_CHECKS"]

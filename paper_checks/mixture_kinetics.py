@@ -247,21 +247,22 @@ SMALL_RADIUS, DENSITY = 0.5e-3, 2500.0
 #: of each species), seeds, collisions per grain of the warm-up, blocks of the measurement,
 #: collisions per grain of a block and temperature samples per block.
 ELASTIC = {
-    "full": {"size_ratio": (1.5, 2.0), "phi": (0.05, 0.15), "n_grains": 4000, "seeds": (1, 2),
-             "warmup": 20.0, "blocks": 40, "block": 10.0, "samples": 5},
-    "quick": {"size_ratio": (2.0,), "phi": (0.15,), "n_grains": 1000, "seeds": (1,),
-              "warmup": 15.0, "blocks": 20, "block": 10.0, "samples": 5},
+    "full": {"size_ratio": (1.5, 2.0), "phi": (0.05, 0.15), "n_grains": 4000, "seeds": (1, 2, 3),
+             "warmup": 20.0, "blocks": 12, "block": 50.0, "samples": 25},
+    "quick": {"size_ratio": (2.0,), "phi": (0.15,), "n_grains": 2000, "seeds": (1, 2),
+              "warmup": 20.0, "blocks": 6, "block": 50.0, "samples": 25},
 }
 #: HCS runs: (mass ratio m_1/m_2, size ratio) cases, restitutions, the volume fraction, grains,
 #: seeds, the elastic warm-up and the cooling: collisions per grain of a step, of the end of
-#: the run, and the window [first, last] over which T_1/T_2 is averaged.
+#: the run, and the window [first, last] over which T_1/T_2 is averaged (the ratio is within
+#: its noise of its plateau from about 12 collisions per grain at the mass ratio 10).
 HCS = {
     "full": {"cases": ((2.0, 1.0), (4.0, 1.0), (10.0, 1.0), (8.0, 2.0)), "restitution": (0.9, 0.8),
-             "phi": 0.05, "n_grains": 4000, "seeds": (1, 2, 3, 4, 5, 6), "warmup": 15.0,
-             "step": 0.5, "end": 40.0, "window": (10.0, 40.0)},
+             "phi": 0.05, "n_grains": 4000, "seeds": tuple(range(1, 9)), "warmup": 20.0,
+             "step": 0.5, "end": 50.0, "window": (15.0, 50.0)},
     "quick": {"cases": ((4.0, 1.0),), "restitution": (0.8,), "phi": 0.05, "n_grains": 2000,
-              "seeds": (1, 2, 3, 4), "warmup": 10.0, "step": 0.5, "end": 30.0,
-              "window": (10.0, 30.0)},
+              "seeds": (1, 2, 3, 4), "warmup": 15.0, "step": 0.5, "end": 40.0,
+              "window": (15.0, 40.0)},
 }
 #: Tolerances: the pair-collision frequencies against Enskog-BMCSL, the HCS ratio against
 #: Garzo-Dufty (relative), and the number of statistical errors a quick-mode row may be off.
@@ -312,26 +313,30 @@ def species_temperatures(velocities, mixture) -> np.ndarray:
                      for k, g in enumerate(mixture.species)])
 
 
-def flow_energy_ratio(positions, velocities, masses, length: float, cells: int = FLOW_CELLS) -> float:
+def flow_energy_ratio(positions, velocities, mixture, length: float, cells: int = FLOW_CELLS) -> float:
     """Kinetic energy of the coarse-grained flow field over its value for uncorrelated
-    velocities: 1 in a homogeneous gas, growing as vortices (the shear instability of a
-    cooling gas) or clusters form.
+    velocities: about 1 in a homogeneous gas (within +-10 % or so for 64 cells of a few
+    dozen grains), growing as vortices (the shear instability of a cooling gas) or clusters
+    form.
 
-    The box is cut into ``cells``^3 cells; a cell's flow energy is P_c^2 / (2 M_c) (its
-    momentum and mass, relative to the centre of mass). With uncorrelated velocities each
-    occupied cell holds (3/2) T_m on average (T_m the mass-weighted temperature), so the
-    ratio is sum_c P_c^2 / (2 M_c) over (3/2) T_m times the occupied cells (positions [m],
-    velocities [m/s], masses (n,) [kg], length [m])."""
-    x, v, m = (np.asarray(a, float) for a in (positions, velocities, masses))
+    The periodic box of edge ``length`` [m] is cut into ``cells``^3 cells; a cell's flow
+    energy is P_c^2 / (2 M_c), its momentum and mass (velocities relative to the centre of
+    mass). For velocities uncorrelated between grains its mean is
+    (3/2) sum_{i in c} m_i T_{s(i)} / M_c, T_s the temperatures of the species
+    (:func:`species_temperatures`): the ratio is the sum of the first over the sum of the
+    second (positions [m], velocities [m/s], ``mixture`` the :class:`edmd.Mixture`)."""
+    x, v = np.asarray(positions, float), np.asarray(velocities, float)
+    m = mixture.per_grain("mass")
     v = v - (m[:, None] * v).sum(axis=0) / m.sum()
+    temperature = species_temperatures(v, mixture)[mixture.species_index]
     c = np.floor(np.mod(x, length) / length * cells).astype(np.int64).clip(0, cells - 1)
     key = (c[:, 0] * cells + c[:, 1]) * cells + c[:, 2]
     mass = np.bincount(key, weights=m, minlength=cells**3)
+    heat = np.bincount(key, weights=m * temperature, minlength=cells**3)
     p = np.stack([np.bincount(key, weights=m * v[:, d], minlength=cells**3) for d in range(3)], axis=1)
     occupied = mass > 0
     flow = np.sum(np.sum(p[occupied] ** 2, axis=1) / (2.0 * mass[occupied]))
-    temperature = np.sum(m * np.sum(v**2, axis=1)) / (3.0 * len(m))
-    return float(flow / (1.5 * temperature * occupied.sum()))
+    return float(flow / np.sum(1.5 * heat[occupied] / mass[occupied]))
 
 
 def _rates(sim, volume: float):
@@ -361,41 +366,62 @@ def _warm_up(sim, volume: float, collisions_per_grain: float, pieces: int = 5) -
         sim.run(duration=collisions_per_grain / pieces / _per_grain_rate(z, volume, n), progress=False)
 
 
+def zero_momentum_start(box, mixture, seed: int):
+    """The engine's random start of ``mixture`` in ``box`` (seed ``seed``: every species with
+    the same velocity distribution, so T_i proportional to m_i) with the centre-of-mass
+    velocity removed, as an :class:`edmd.Simulation`. (The random start zeroes the mean
+    velocity, not the momentum, of a mixture.)"""
+    import edmd
+    sim = edmd.Simulation(box, mixture, seed=seed)
+    m = mixture.per_grain("mass")
+    v = sim.velocities
+    v = v - (m[:, None] * v).sum(axis=0) / m.sum()
+    return edmd.Simulation(box, mixture, seed=seed, positions=sim.positions, velocities=v)
+
+
+def equipartition_ratio(mixture) -> float:
+    """<T_1>/<T_2> of an elastic binary mixture of N grains at rest on average (zero
+    momentum) in equilibrium: (1 - m_1/M) / (1 - m_2/M), M the total mass (the microcanonical
+    kinetic energy on the sphere of the mass-weighted velocities sqrt(m_i) v_i, within the
+    plane of zero momentum: each grain's share is reduced by m_i/M)."""
+    m = [g.mass for g in mixture.species]
+    return (1.0 - m[0] / mixture.mass) / (1.0 - m[1] / mixture.mass)
+
+
 def elastic_run(size_ratio: float, phi: float, n_grains: int, seed: int, warmup: float, blocks: int,
                 block: float, samples: int) -> dict:
-    """One elastic binary mixture (equal density): after ``warmup`` collisions per grain,
-    ``blocks`` blocks of about ``block`` collisions per grain, the species' temperatures
-    sampled ``samples`` times in each.
+    """One elastic binary mixture (equal density) from :func:`zero_momentum_start`: after
+    ``warmup`` collisions per grain, ``blocks`` blocks of about ``block`` collisions per
+    grain, the species' temperatures sampled ``samples`` times in each.
 
     Returns arrays: ``counts`` (blocks, 3) collisions of kinds 11, 12, 22 in each block,
     ``expected`` (blocks, 3) Enskog-BMCSL's for the block (rates at the temperatures
-    sampled, averaged over the block, times its duration and the volume), ``ratio``
-    (blocks, samples) T_1/T_2 at each sample, ``collisions`` the engine's total count
-    over the blocks (to check the species counts against)."""
-    import edmd
+    sampled, averaged over the block by the trapezoid rule, times its duration and the
+    volume), ``T`` (blocks, samples, 2) the species' temperatures [J] at each sample,
+    ``start`` (2,) those at the start, ``collisions`` the engine's total count over the blocks
+    (to check the species counts against)."""
     mixture = binary_mixture(n_grains=n_grains, size_ratio=size_ratio)
     box = box_for(mixture, phi)
     volume = box.volume
-    sim = edmd.Simulation(box, mixture, seed=seed)
+    sim = zero_momentum_start(box, mixture, seed)
+    start = species_temperatures(sim.velocities, mixture)
     _warm_up(sim, volume, warmup)
     counts, expected = np.zeros((blocks, 3), np.int64), np.zeros((blocks, 3))
-    ratio = np.zeros((blocks, samples))
+    temperatures = np.zeros((blocks, samples, 2))
     collisions0 = sim.engine.stats["collisions"]
     for b in range(blocks):
-        start = _pair_counts(sim)
+        before = _pair_counts(sim)
         z, t = _rates(sim, volume)
         dt = block / samples / _per_grain_rate(z, volume, n_grains)
         zs = [z]
         for k in range(samples):
             sim.run(duration=dt, progress=False)
-            z, t = _rates(sim, volume)
+            z, temperatures[b, k] = _rates(sim, volume)
             zs.append(z)
-            ratio[b, k] = t[0] / t[1]
-        # the rate over the block: the trapezoid rule over its samples
         zmean = (0.5 * (zs[0] + zs[-1]) + sum(zs[1:-1])) / samples
-        counts[b] = _pair_counts(sim) - start
+        counts[b] = _pair_counts(sim) - before
         expected[b] = [zmean[i, j] * volume * dt * samples for i, j in PAIRS]
-    return {"counts": counts, "expected": expected, "ratio": ratio,
+    return {"counts": counts, "expected": expected, "T": temperatures, "start": start,
             "collisions": np.array(sim.engine.stats["collisions"] - collisions0)}
 
 
@@ -413,7 +439,7 @@ def hcs_run(mass_ratio: float, size_ratio: float, restitution: float, phi: float
     elastic = binary_mixture(n_grains=n_grains, size_ratio=size_ratio, mass_ratio=mass_ratio)
     box = box_for(elastic, phi)
     volume = box.volume
-    warm = edmd.Simulation(box, elastic, seed=seed)
+    warm = zero_momentum_start(box, elastic, seed)
     _warm_up(warm, volume, warmup)
     mixture = binary_mixture(n_grains=n_grains, size_ratio=size_ratio, mass_ratio=mass_ratio,
                              restitution=restitution)
@@ -422,8 +448,8 @@ def hcs_run(mass_ratio: float, size_ratio: float, restitution: float, phi: float
     v = v - (m[:, None] * v).sum(axis=0) / m.sum()
     sim = edmd.Simulation(box, mixture, seed=seed, positions=warm.positions, velocities=v)
     out = {"s": [0.0], "time": [0.0], "T": [species_temperatures(sim.velocities, mixture)],
-           "counts": [_pair_counts(sim)], "flow": [flow_energy_ratio(sim.positions, sim.velocities, m,
-                                                                     box.length)]}
+           "counts": [_pair_counts(sim)],
+           "flow": [flow_energy_ratio(sim.positions, sim.velocities, mixture, box.length)]}
     t0, c0 = sim.time, out["counts"][0]
     while out["s"][-1] < end:
         z, _ = _rates(sim, volume)
@@ -433,7 +459,7 @@ def hcs_run(mass_ratio: float, size_ratio: float, restitution: float, phi: float
         out["time"].append(sim.time - t0)
         out["T"].append(species_temperatures(sim.velocities, mixture))
         out["counts"].append(counts)
-        out["flow"].append(flow_energy_ratio(sim.positions, sim.velocities, m, box.length))
+        out["flow"].append(flow_energy_ratio(sim.positions, sim.velocities, mixture, box.length))
     return {k: np.asarray(v) for k, v in out.items()}
 
 
@@ -534,17 +560,23 @@ def theory_hcs_ratio(mass_ratio: float, size_ratio: float, restitution: float, p
 def measure_elastic(records) -> dict:
     """Pooled over the seeds of one size ratio and volume fraction (``records``: a list of
     elastic records): {"ratio", "ratio_err", "rates" (3,), "rates_err" (3,), "blocks",
-    "collisions", "counted"} with ``rates`` the measured collisions of each pair kind over
-    Enskog-BMCSL's, errors the standard errors from the spread of the blocks."""
+    "collisions", "counted", "start_ratio"}: ``ratio`` <T_1>/<T_2> over all samples,
+    ``rates`` the measured collisions of each pair kind over Enskog-BMCSL's, their errors
+    the standard errors from the spread of the blocks (blocks of 50 collisions per grain:
+    T_1/T_2 decorrelates within about 10, and block errors of 50 or more agree with the
+    spread between seeds), ``start_ratio`` T_1/T_2 at the start (mean over seeds)."""
     counts = np.concatenate([r["counts"] for r in records]).astype(float)
     expected = np.concatenate([r["expected"] for r in records])
-    block_ratio = np.concatenate([r["ratio"].mean(axis=1) for r in records])
+    temperatures = np.concatenate([r["T"] for r in records])        # (blocks, samples, 2)
+    block_ratio = temperatures[:, :, 0].mean(axis=1) / temperatures[:, :, 1].mean(axis=1)
     nb = len(counts)
     per_block = counts / expected
-    return {"ratio": float(block_ratio.mean()), "ratio_err": float(block_ratio.std(ddof=1) / math.sqrt(nb)),
+    return {"ratio": float(temperatures[:, :, 0].mean() / temperatures[:, :, 1].mean()),
+            "ratio_err": float(block_ratio.std(ddof=1) / math.sqrt(nb)),
             "rates": counts.sum(axis=0) / expected.sum(axis=0),
             "rates_err": per_block.std(axis=0, ddof=1) / math.sqrt(nb), "blocks": nb,
-            "collisions": int(sum(int(r["collisions"]) for r in records)), "counted": int(counts.sum())}
+            "collisions": int(sum(int(r["collisions"]) for r in records)), "counted": int(counts.sum()),
+            "start_ratio": float(np.mean([r["start"][0] / r["start"][1] for r in records]))}
 
 
 def window_mean(record, window) -> tuple[float, float]:
@@ -672,9 +704,15 @@ def run(ctx: Context) -> list[Check]:
         e = elastic[(q, phi)] = measure_elastic(recs)
         label = f"elastic, sigma_1/sigma_2 = {q:g}, phi = {phi:g}"
         sigma = e["ratio_err"]
-        rows.append(Check("mixture_kinetics", f"{label}: T_1/T_2", e["ratio"], 1.0,
-                          f"3 sigma (sigma = {sigma:.2g})", "PASS" if abs(e["ratio"] - 1) <= SIGMAS * sigma else "FAIL",
-                          note=f"{len(recs)} runs, {e['blocks']} blocks"))
+        n_grains = next(p["n_grains"] for k, p, _ in found if k == "elastic")
+        expect = equipartition_ratio(binary_mixture(n_grains=n_grains, size_ratio=q))
+        rows.append(Check("mixture_kinetics", f"{label}: <T_1>/<T_2>", e["ratio"], expect,
+                          f"3 sigma (sigma = {sigma:.2g})",
+                          "PASS" if abs(e["ratio"] - expect) <= SIGMAS * sigma else "FAIL",
+                          note=(f"{len(recs)} seeds x {e['blocks'] // len(recs)} blocks of "
+                                f"{ELASTIC[ctx.mode]['block']:g} collisions per grain, N = {n_grains}; "
+                                f"T_1/T_2 = {e['start_ratio']:.3g} at the start; 1 - (m_1 - m_2)/M: "
+                                "equipartition at zero momentum")))
         for k, name in enumerate(PAIR_NAMES):
             err = e["rates_err"][k]
             tol = max(RATE_TOLERANCE, SIGMAS * err) if quick else RATE_TOLERANCE

@@ -245,12 +245,13 @@ SMALL_RADIUS, DENSITY = 0.5e-3, 2500.0
 
 #: Elastic runs: size ratios sigma_1/sigma_2 (equal density), volume fractions, grains (half
 #: of each species), seeds, collisions per grain of the warm-up, blocks of the measurement,
-#: collisions per grain of a block and temperature samples per block.
+#: collisions per grain of a block and temperature samples per block; ``dense``: (size ratio,
+#: phi) beyond the asserted range of BMCSL, whose collision frequencies are reported (INFO).
 ELASTIC = {
     "full": {"size_ratio": (1.5, 2.0), "phi": (0.05, 0.15), "n_grains": 4000, "seeds": (1, 2, 3),
-             "warmup": 20.0, "blocks": 12, "block": 50.0, "samples": 25},
+             "warmup": 20.0, "blocks": 12, "block": 50.0, "samples": 25, "dense": ((2.0, 0.30),)},
     "quick": {"size_ratio": (2.0,), "phi": (0.15,), "n_grains": 2000, "seeds": (1, 2),
-              "warmup": 20.0, "blocks": 6, "block": 50.0, "samples": 25},
+              "warmup": 20.0, "blocks": 6, "block": 50.0, "samples": 25, "dense": ()},
 }
 #: HCS runs: (mass ratio m_1/m_2, size ratio) cases, restitutions, the volume fraction, grains,
 #: seeds, the elastic warm-up and the cooling: collisions per grain of a step, of the end of
@@ -476,7 +477,8 @@ def plan(ctx: Context) -> list:
     runs = [("elastic", {"size_ratio": q, "phi": phi, "n_grains": e["n_grains"], "seed": s,
                          "warmup": e["warmup"], "blocks": e["blocks"], "block": e["block"],
                          "samples": e["samples"]})
-            for q in e["size_ratio"] for phi in e["phi"] for s in e["seeds"]]
+            for q, phi in [(q, phi) for q in e["size_ratio"] for phi in e["phi"]] + list(e["dense"])
+            for s in e["seeds"]]
     runs += [("hcs", {"mass_ratio": mr, "size_ratio": q, "restitution": a, "phi": h["phi"],
                       "n_grains": h["n_grains"], "seed": s, "warmup": h["warmup"], "step": h["step"],
                       "end": h["end"]})
@@ -517,11 +519,17 @@ def read_record(folder, kind: str, parameters: dict):
 
 
 def compute(ctx: Context, runs, echo=print) -> dict:
-    """Run the runs not on record yet on ``ctx.jobs`` processes (each record written the moment
-    its run ends: an interrupted check loses only the runs in progress); returns
-    {run label: error} of the runs that failed."""
+    """Run the runs not on record yet (each record written the moment its run ends: an
+    interrupted check loses only the runs in progress); returns {run label: error} of the
+    runs that failed.
+
+    The engine is compiled (or loaded) here first, so that worker processes load it from the
+    on-disk cache instead of compiling it side by side; the quick mode's runs (seconds of CPU)
+    run in this process, the full mode's on ``ctx.jobs`` processes."""
     import concurrent.futures as cf
 
+    from edmd.engines import engine_class
+    from edmd.engines.warmup import prepare
     from edmd.sweep import process_pool
     folder = ctx.run_dir("mixture_kinetics")
     todo = [(k, p) for k, p in runs if read_record(folder, k, p) is None]
@@ -529,20 +537,30 @@ def compute(ctx: Context, runs, echo=print) -> dict:
     if not todo:
         return failed
     echo(f"mixture_kinetics: {len(runs) - len(todo)} of {len(runs)} runs on record, {len(todo)} to run")
-    # the elastic runs (the longest) first
-    todo.sort(key=lambda r: r[0] != "elastic")
+    prepare(engine_class("event"))
+    todo.sort(key=lambda r: r[0] != "elastic")          # the longest runs first
     t0 = time.perf_counter()
-    with process_pool(max(1, min(ctx.jobs, len(todo)))) as pool:
+
+    def report(i, kind, parameters, outcome):
+        name = record_path(folder, kind, parameters).stem
+        if isinstance(outcome, Exception):
+            failed[name] = f"{type(outcome).__name__}: {outcome}"
+            echo(f"  [{i}/{len(todo)}] {name} FAILED: {failed[name]}")
+        else:
+            echo(f"  [{i}/{len(todo)}] {name}: {outcome:.0f} s CPU (elapsed {time.perf_counter() - t0:.0f} s)")
+
+    if ctx.quick or ctx.jobs <= 1 or len(todo) == 1:
+        for i, (k, p) in enumerate(todo, 1):
+            try:
+                outcome = _compute_one(k, p, str(record_path(folder, k, p)))
+            except Exception as exc:  # noqa: BLE001 - reported, the others go on
+                outcome = exc
+            report(i, k, p, outcome)
+        return failed
+    with process_pool(min(ctx.jobs, len(todo))) as pool:
         futures = {pool.submit(_compute_one, k, p, str(record_path(folder, k, p))): (k, p) for k, p in todo}
         for i, f in enumerate(cf.as_completed(futures), 1):
-            k, p = futures[f]
-            name = record_path(folder, k, p).stem
-            if f.exception() is not None:
-                failed[name] = f"{type(f.exception()).__name__}: {f.exception()}"
-                echo(f"  [{i}/{len(todo)}] {name} FAILED: {failed[name]}")
-            else:
-                echo(f"  [{i}/{len(todo)}] {name}: {f.result():.0f} s CPU "
-                     f"(elapsed {time.perf_counter() - t0:.0f} s)")
+            report(i, *futures[f], f.exception() if f.exception() is not None else f.result())
     return failed
 
 
@@ -713,12 +731,16 @@ def run(ctx: Context) -> list[Check]:
                                 f"{ELASTIC[ctx.mode]['block']:g} collisions per grain, N = {n_grains}; "
                                 f"T_1/T_2 = {e['start_ratio']:.3g} at the start; 1 - (m_1 - m_2)/M: "
                                 "equipartition at zero momentum")))
+        dense = (q, phi) in ELASTIC[ctx.mode]["dense"]
         for k, name in enumerate(PAIR_NAMES):
             err = e["rates_err"][k]
             tol = max(RATE_TOLERANCE, SIGMAS * err) if quick else RATE_TOLERANCE
             ok = abs(e["rates"][k] - 1.0) <= tol and (quick or SIGMAS * err < RATE_TOLERANCE)
             rows.append(Check("mixture_kinetics", f"{label}: collisions {name} / Enskog-BMCSL", e["rates"][k], 1.0,
-                              f"{tol * 100:.2g} % (statistical error {err * 100:.2g} %)", "PASS" if ok else "FAIL"))
+                              (f"info (statistical error {err * 100:.2g} %)" if dense else
+                               f"{tol * 100:.2g} % (statistical error {err * 100:.2g} %)"),
+                              "INFO" if dense else ("PASS" if ok else "FAIL"),
+                              note="beyond the asserted range of BMCSL (phi <= 0.15)" if dense else ""))
         rows.append(Check("mixture_kinetics", f"{label}: species counts / engine's collisions",
                           e["counted"] / e["collisions"], 1.0, "exact",
                           "PASS" if e["counted"] == e["collisions"] else "FAIL"))

@@ -1,33 +1,44 @@
 """mixture_kinetics: binary hard-sphere mixtures in a periodic box against kinetic theory.
 
 Two validations of the engines' mixtures (SPEC section 7; the formulas and what is known of
-their accuracy: ``docs/literature_mixtures.md``):
+their accuracy: ``docs/literature_mixtures.md``). Species 1 (index 0) is the large or heavy
+one, species 2 the small one (radius 0.5 mm, 2500 kg/m^3); equimolar mixtures.
 
-- **Elastic mixtures** (restitution 1): equipartition between the species (T_1/T_2 = 1) and
-  the collision frequency of each pair kind (1-1, 1-2, 2-2) against Enskog's, with the
-  Boublik-Mansoori-Carnahan-Starling-Leland (BMCSL) contact values. In equilibrium the
-  velocities are Maxwellian and uncorrelated with the positions, so Enskog's frequency is
-  exact given the true contact values: the tolerance (2 %) is the accuracy of BMCSL at
-  phi <= 0.15, and the statistical error of each number (from the spread of blocks of the
-  measurement) is stated beside it and kept several times smaller.
-- **The homogeneous cooling state** (HCS) of an inelastic binary mixture (TC rule off): the
-  ratio T_1/T_2 of the partial temperatures, constant after a transient of a few collisions
-  per grain while both decay, against Garzo and Dufty (1999) in its Maxwellian (leading
-  Sonine) approximation with Enskog's contact values, at phi = 0.05, restitution 0.9 and
-  0.8, mass ratios 2, 4 and 10 at equal sizes and a size ratio 2 at equal density. Dahl et
-  al. (PRE 66, 041301 (2002)) find MD and this theory in good agreement at low density and
-  weak dissipation; their numbers were not at hand, so the tolerance (3 %) is our estimate of
-  the approximation's error there (the neglected cumulants are of about 1 % at alpha = 0.8),
-  with the statistical error (spread between seeds) stated beside it. A cooling gas
-  clusters and develops vortices; the window of the measurement stays in the homogeneous
-  regime, and the kinetic energy of the coarse-grained flow field is reported to show it.
+- **Elastic mixtures** (restitution 1), size ratios 1.5 and 2 at equal density, phi = 0.05 and
+  0.15, N = 4000, three seeds, from the engine's random start (every species with the same
+  velocity distribution, so T_1/T_2 = m_1/m_2 at first) with the momentum removed; after 20
+  collisions per grain, 600 more in blocks of 50. Asserted: equipartition, <T_1>/<T_2> against
+  (1 - m_1/M)/(1 - m_2/M) (zero momentum, M the total mass) within three standard errors, and
+  the collisions of each pair kind (1-1, 1-2, 2-2) against Enskog's with the
+  Boublik-Mansoori-Carnahan-Starling-Leland (BMCSL) contact values at the temperatures
+  measured, within 2 %. In equilibrium the velocities are Maxwellian and uncorrelated with
+  the positions, so Enskog's frequency is exact given the true contact values: 2 % is the
+  accuracy of BMCSL at phi <= 0.15; the statistical errors (spread of the blocks, about
+  0.1 %) are stated beside each number. phi = 0.3 at size ratio 2 is reported (INFO).
+- **The homogeneous cooling state** (HCS) of an inelastic binary mixture (TC rule off), from
+  an elastic warm-up of 20 collisions per grain: the ratio T_1/T_2, constant after a
+  transient of about 12 collisions per grain while both temperatures decay, averaged over
+  15-50 collisions per grain, against Garzo and Dufty (1999) in its Maxwellian (leading
+  Sonine) approximation with Enskog's BMCSL contact values, at phi = 0.05, N = 4000, eight
+  seeds, restitution 0.9 and 0.8, mass ratios 2, 4 and 10 at equal sizes and a size ratio 2
+  at equal density (mass ratio 8). Dahl et al. (PRE 66, 041301 (2002)) find MD and this
+  theory in good agreement at low density and weak dissipation; their numbers were not at
+  hand, so the tolerance (3 %) is our estimate of the approximation's error there, with the
+  statistical error (spread between seeds, 0.2-0.5 %) stated beside it. A cooling gas
+  develops vortices and clusters: the kinetic energy of the coarse-grained flow field
+  (:func:`flow_energy_ratio`, 1 for uncorrelated velocities) is asserted below 2 over the
+  window. The decay of ln T per collision is reported beside Garzo-Dufty's zeta over
+  Enskog's frequency (INFO).
 
-Units: SI; temperatures in energy units (k_B = 1, T_i = m_i <v^2>_i / 3 [J]); number
-densities [1/m^3], diameters [m], masses [kg].
+Units: SI; temperatures in energy units (k_B = 1, T_i = m_i <|v - V|^2>_i / 3 [J], V the
+centre-of-mass velocity); number densities [1/m^3], diameters [m], masses [kg].
 
-The quick mode (slow tier) runs one size ratio at one volume fraction with fewer grains and
-one HCS case, with tolerances widened to three statistical errors where those exceed the
-full mode's.
+The quick mode (slow tier) runs the size ratio 2 at phi = 0.15 (N = 2000, two seeds, 300
+collisions per grain) and the HCS at mass ratio 4, alpha = 0.8 (N = 2000, four seeds), with
+the tolerances widened to three statistical errors where those exceed the full mode's. Every
+run's record (``OUT/runs/mixture_kinetics-<mode>/``) is written when it ends; a rerun reads
+it instead of running again. The numbers of the rows and of the figure go to
+``OUT/mixture_kinetics-<mode>.json``.
 """
 from __future__ import annotations
 
@@ -669,7 +680,7 @@ def plot(elastic: dict, hcs: dict, phi: float, window):
     a.plot([], [], "kx", ms=7, label="Garzo-Dufty, size ratio 2")
     a.set_xlabel("mass ratio m_1 / m_2")
     a.set_ylabel("T_1 / T_2 in the homogeneous cooling state")
-    a.set_title(f"equimolar binary mixture, phi = {phi:g}", fontsize="small")
+    a.set_title(f"equimolar binary mixture, phi = {phi:g} (1: the heavy species)", fontsize="small")
     a.legend(fontsize="x-small")
     for (m_ratio, q, alpha), h in sorted(hcs.items()):
         col = colours.get(alpha, "k")
@@ -692,13 +703,13 @@ def plot(elastic: dict, hcs: dict, phi: float, window):
             c.errorbar([x], [e["rates"][k]], yerr=[e["rates_err"][k]], fmt="os^"[k], color=f"C{k}",
                        ms=5, capsize=2, label=f"pair kind {name}" if x < 3 else None)
             x += 1
-        ticks.append((x - 2, f"q {q:g}\nphi {phi_e:g}"))
+        ticks.append((x - 2, f"q {q:g}\nphi {phi_e:g}" + ("\n(info)" if phi_e > 0.15 else "")))
         x += 1
     c.axhspan(1 - RATE_TOLERANCE, 1 + RATE_TOLERANCE, color="0.9", zorder=-1, label="+-2 %")
     c.axhline(1.0, color="k", lw=0.6)
     c.set_xticks([t for t, _ in ticks], [lab for _, lab in ticks], fontsize="x-small")
     c.set_ylabel("measured / Enskog-BMCSL collisions")
-    c.set_title("elastic mixtures: collisions of each pair kind", fontsize="small")
+    c.set_title("elastic mixtures: collisions of each pair kind (1 large, 2 small)", fontsize="small")
     c.legend(fontsize="x-small")
     return fig
 
@@ -729,8 +740,8 @@ def run(ctx: Context) -> list[Check]:
                           "PASS" if abs(e["ratio"] - expect) <= SIGMAS * sigma else "FAIL",
                           note=(f"{len(recs)} seeds x {e['blocks'] // len(recs)} blocks of "
                                 f"{ELASTIC[ctx.mode]['block']:g} collisions per grain, N = {n_grains}; "
-                                f"T_1/T_2 = {e['start_ratio']:.3g} at the start; 1 - (m_1 - m_2)/M: "
-                                "equipartition at zero momentum")))
+                                f"T_1/T_2 = {e['start_ratio']:.3g} at the start; theory (1 - m_1/M) / (1 - m_2/M): "
+                                "equipartition at zero momentum, M the total mass")))
         dense = (q, phi) in ELASTIC[ctx.mode]["dense"]
         for k, name in enumerate(PAIR_NAMES):
             err = e["rates_err"][k]

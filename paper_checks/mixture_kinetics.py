@@ -21,7 +21,8 @@ one, species 2 the small one (radius 0.5 mm, 2500 kg/m^3); equimolar mixtures.
   15-50 collisions per grain, against Garzo and Dufty (1999) in its Maxwellian (leading
   Sonine) approximation with Enskog's BMCSL contact values, at phi = 0.05, N = 4000, eight
   seeds, restitution 0.9 and 0.8, mass ratios 2, 4 and 10 at equal sizes and a size ratio 2
-  at equal density (mass ratio 8). Dahl et al. (PRE 66, 041301 (2002)) find MD and this
+  at equal density (mass ratio 8); that last one at alpha = 0.9 also at phi = 0.01 and 0.15
+  (INFO). Dahl et al. (PRE 66, 041301 (2002)) find MD and this
   theory in good agreement at low density and weak dissipation; their numbers were not at
   hand, so the tolerance (3 %) is our estimate of the approximation's error there, with the
   statistical error (spread between seeds, 0.2-0.5 %) stated beside it. A cooling gas
@@ -267,14 +268,17 @@ ELASTIC = {
 #: HCS runs: (mass ratio m_1/m_2, size ratio) cases, restitutions, the volume fraction, grains,
 #: seeds, the elastic warm-up and the cooling: collisions per grain of a step, of the end of
 #: the run, and the window [first, last] over which T_1/T_2 is averaged (the ratio is within
-#: its noise of its plateau from about 12 collisions per grain at the mass ratio 10).
+#: its noise of its plateau from about 12 collisions per grain at the mass ratio 10);
+#: ``other_phi``: (mass ratio, size ratio, restitution, phi) at other volume fractions, reported
+#: (INFO: how the difference at the size ratio 2 changes with the density).
 HCS = {
     "full": {"cases": ((2.0, 1.0), (4.0, 1.0), (10.0, 1.0), (8.0, 2.0)), "restitution": (0.9, 0.8),
              "phi": 0.05, "n_grains": 4000, "seeds": tuple(range(1, 9)), "warmup": 20.0,
-             "step": 0.5, "end": 50.0, "window": (15.0, 50.0)},
+             "step": 0.5, "end": 50.0, "window": (15.0, 50.0),
+             "other_phi": ((8.0, 2.0, 0.9, 0.01), (8.0, 2.0, 0.9, 0.15))},
     "quick": {"cases": ((4.0, 1.0),), "restitution": (0.8,), "phi": 0.05, "n_grains": 2000,
               "seeds": (1, 2, 3, 4), "warmup": 15.0, "step": 0.5, "end": 40.0,
-              "window": (15.0, 40.0)},
+              "window": (15.0, 40.0), "other_phi": ()},
 }
 #: Tolerances: the pair-collision frequencies against Enskog-BMCSL, the HCS ratio against
 #: Garzo-Dufty (relative), and the number of statistical errors a quick-mode row may be off.
@@ -490,10 +494,11 @@ def plan(ctx: Context) -> list:
                          "samples": e["samples"]})
             for q, phi in [(q, phi) for q in e["size_ratio"] for phi in e["phi"]] + list(e["dense"])
             for s in e["seeds"]]
-    runs += [("hcs", {"mass_ratio": mr, "size_ratio": q, "restitution": a, "phi": h["phi"],
+    cases = [(mr, q, a, h["phi"]) for mr, q in h["cases"] for a in h["restitution"]] + list(h["other_phi"])
+    runs += [("hcs", {"mass_ratio": mr, "size_ratio": q, "restitution": a, "phi": phi,
                       "n_grains": h["n_grains"], "seed": s, "warmup": h["warmup"], "step": h["step"],
                       "end": h["end"]})
-             for mr, q in h["cases"] for a in h["restitution"] for s in h["seeds"]]
+             for mr, q, a, phi in cases for s in h["seeds"]]
     return runs
 
 
@@ -761,41 +766,45 @@ def run(ctx: Context) -> list[Check]:
     h = HCS[ctx.mode]
     window = h["window"]
     hcs = {}
-    for m_ratio, q, alpha in dict.fromkeys((p["mass_ratio"], p["size_ratio"], p["restitution"])
-                                           for k, p, _ in found if k == "hcs"):
+    for case in dict.fromkeys((p["mass_ratio"], p["size_ratio"], p["restitution"], p["phi"])
+                              for k, p, _ in found if k == "hcs"):
+        m_ratio, q, alpha, phi = case
         recs = [r for k, p, r in found if k == "hcs" and
-                (p["mass_ratio"], p["size_ratio"], p["restitution"]) == (m_ratio, q, alpha)]
-        m = hcs[(m_ratio, q, alpha)] = measure_hcs(recs, window)
-        theory = theory_hcs_ratio(m_ratio, q, alpha, h["phi"])
-        dilute = theory_hcs_ratio(m_ratio, q, alpha, h["phi"], chi=1.0)
+                (p["mass_ratio"], p["size_ratio"], p["restitution"], p["phi"]) == case]
+        m = hcs[case] = measure_hcs(recs, window)
+        theory = theory_hcs_ratio(m_ratio, q, alpha, phi)
+        dilute = theory_hcs_ratio(m_ratio, q, alpha, phi, chi=1.0)
         rel = m["ratio"] / theory - 1.0
         err = m["ratio_err"] / theory
         tol = max(HCS_TOLERANCE, SIGMAS * err) if quick else HCS_TOLERANCE
+        asserted = phi == h["phi"]
         label = (f"HCS, m_1/m_2 = {m_ratio:g}" + ("" if q == 1.0 else f" (sigma_1/sigma_2 = {q:g})")
-                 + f", alpha = {alpha:g}")
+                 + f", alpha = {alpha:g}" + ("" if asserted else f", phi = {phi:g}"))
         rows.append(Check("mixture_kinetics", f"{label}: T_1/T_2", m["ratio"], theory,
-                          f"{tol * 100:.2g} % (statistical error {err * 100:.2g} %)",
-                          "PASS" if abs(rel) <= tol else "FAIL",
+                          (f"{tol * 100:.2g} % (statistical error {err * 100:.2g} %)" if asserted else
+                           f"info (statistical error {err * 100:.2g} %)"),
+                          ("PASS" if abs(rel) <= tol else "FAIL") if asserted else "INFO",
                           note=(f"ratio {m['ratio'] / theory:.4f}; {len(recs)} seeds, s = {window[0]:g}-"
                                 f"{window[1]:g}; dilute theory (chi = 1) {dilute:.4f}; flow energy ratio "
                                 f"<= {m['flow']:.2f}")))
-        zeta = theory_cooling_per_collision(m_ratio, q, alpha, h["phi"])
+        zeta = theory_cooling_per_collision(m_ratio, q, alpha, phi)
         rows.append(Check("mixture_kinetics", f"{label}: -d ln T / d(collisions per grain)", m["cooling"], zeta,
                           f"info (statistical error {m['cooling_err'] / zeta * 100:.2g} %)", "INFO",
                           note=f"ratio {m['cooling'] / zeta:.4f} (Garzo-Dufty zeta over Enskog's frequency)"))
-        summary["hcs"].append({"mass_ratio": m_ratio, "size_ratio": q, "restitution": alpha, "theory": theory,
-                               "dilute_theory": dilute, "cooling_theory": zeta,
+        summary["hcs"].append({"mass_ratio": m_ratio, "size_ratio": q, "restitution": alpha, "phi": phi,
+                               "theory": theory, "dilute_theory": dilute, "cooling_theory": zeta,
                                **{key: np.asarray(v).tolist() for key, v in m.items()}})
-    if hcs:
-        worst = max(m["flow"] for m in hcs.values())
+    at_phi = {key[:3]: m for key, m in hcs.items() if key[3] == h["phi"]}
+    if at_phi:
+        worst = max(m["flow"] for m in at_phi.values())
         rows.append(Check("mixture_kinetics", "HCS homogeneous in the window: largest flow energy / thermal",
                           worst, FLOW_LIMIT, f"< {FLOW_LIMIT:g}", "PASS" if worst < FLOW_LIMIT else "FAIL",
-                          note=f"{FLOW_CELLS}^3 cells; 1 for uncorrelated velocities"))
+                          note=f"phi = {h['phi']:g}; {FLOW_CELLS}^3 cells; 1 for uncorrelated velocities"))
     if ctx.grains != _default_grains():
         rows.append(Check("mixture_kinetics", "grain options", "ignored", "-", "info", "INFO",
                           note="the check sets its own grains"))
     if elastic or hcs:
-        ctx.save(plot(elastic, hcs, h["phi"], window), "mixture_kinetics")
+        ctx.save(plot(elastic, at_phi, h["phi"], window), "mixture_kinetics")
         from edmd.files.atomic import write_atomically
         text = json.dumps(summary, indent=1, sort_keys=True)
         write_atomically(ctx.out / f"mixture_kinetics-{ctx.mode}.json", lambda f: f.write(text.encode()))

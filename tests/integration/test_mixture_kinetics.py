@@ -101,3 +101,25 @@ def test_quick_mixture_kinetics_check(tmp_path):
     assert "collisions 12 / Enskog-BMCSL" in text and "HCS, m_1/m_2 = 4, alpha = 0.8: T_1/T_2" in text
     assert (tmp_path / "mixture_kinetics.png").exists()
     assert (tmp_path / "mixture_kinetics-quick.json").exists()
+
+
+def test_one_inelastic_collision_of_unequal_grains_is_the_textbook_one():
+    """A grain of mass 8 m and radius 2 R meets one of m and R obliquely: after the only
+    collision v_1' = v_1 - mu_21 (1 + alpha)(g.n) n and v_2' = v_2 + mu_12 (1 + alpha)(g.n) n
+    (n the unit vector from 1 to 2 at contact, g = v_1 - v_2, mu_ij = m_i / (m_i + m_j)),
+    the rule the Garzo-Dufty cooling rates average: the HCS differences of the check are not the
+    collision rule's."""
+    mix = binary_mixture(n_grains=2, size_ratio=2.0, mass_ratio=8.0, restitution=0.7)
+    r, m = mix.per_grain("radius"), mix.per_grain("mass")
+    x = np.array([[0.02, 0.025, 0.025], [0.03, 0.0253, 0.0251]])
+    v = np.array([[0.3, 0.05, -0.02], [-0.5, 0.1, 0.0]])
+    sim = edmd.Simulation(edmd.PeriodicBox(length=0.05), mix, positions=x, velocities=v, seed=1)
+    sim.run(duration=0.02, progress=False)
+    assert sim.engine.species_collisions.tolist() == [[0, 1], [1, 0]]
+    dx, dv = x[1] - x[0], v[1] - v[0]
+    a, b, c = dv @ dv, 2 * dx @ dv, dx @ dx - r.sum() ** 2
+    t = (-b - math.sqrt(b * b - 4 * a * c)) / (2 * a)          # contact time
+    n = (dx + dv * t) / np.linalg.norm(dx + dv * t)
+    gn = (v[0] - v[1]) @ n
+    expected = [v[0] - m[1] / m.sum() * 1.7 * gn * n, v[1] + m[0] / m.sum() * 1.7 * gn * n]
+    assert sim.velocities == pytest.approx(np.array(expected), abs=1e-14)

@@ -9,6 +9,8 @@ from .record import (
                      RunFileError,
                      Snapshots,
                      generator_from_state,
+                     grains_fields,
+                     grains_from_fields,
                      load,
                      read_run_file,
                      save_run,
@@ -17,5 +19,5 @@ from .record import (
 )
 
 __all__ = ["Checkpoint", "Run", "RunFile", "RunFileError", "Snapshots", "describe", "export_xyz",
-           "generator_from_state", "load", "read_run_file", "save_run", "transition_counts",
-           "write_run_file"]
+           "generator_from_state", "grains_fields", "grains_from_fields", "load", "read_run_file",
+           "save_run", "transition_counts", "write_run_file"]

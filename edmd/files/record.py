@@ -4,17 +4,24 @@ and read with checksums.
 
 One file holds one recording and is rewritten atomically (write ``<path>.tmp`` in the same
 folder, flush, fsync, ``os.replace``) at every checkpoint, so a file on disk is always a
-complete, consistent one. Layout (``SCHEMA_VERSION`` 1)::
+complete, consistent one. Layout (``SCHEMA_VERSION`` 2; a file of one :class:`Grains` is
+written as schema 1, which is schema 2 without the mixture's parts, so that it reads as before)::
 
     /                       attrs: format, schema_version, complete, checksum (sha256)
     /h5md                   attrs: version = (1, 1); /h5md/author, /h5md/creator (name, version)
     /parameters             attrs: container_type, engine, seed, package_version, n_periods,
                                    start_period, checkpoint_every, snapshot_every, initial_fillings
     /parameters/container   attrs: the container's fields [SI]
-    /parameters/grains      attrs: the Grains fields [SI]
+    /parameters/grains      attrs: the Grains fields [SI]; for a Mixture (schema 2): species (its
+                                   number n_s of species) and its pair tables pair_restitution,
+                                   pair_friction, pair_tangential_restitution, each an (m, 3)
+                                   array of rows (i, j, value) with i <= j, or empty (not given)
+    /parameters/grains/species_<s>  (a Mixture, s = 0 .. n_s - 1) attrs: the Grains fields of species s
     /parameters/engine_options attrs: extra engine arguments
     /run                    datasets: fillings (S+1, K), transitions (S, K, K), times (S+1,) [s],
-                                      kinetic_energy (S+1,) [J]
+                                      kinetic_energy (S+1,) [J]; for a Mixture also
+                                      species_fillings (S+1, K, n_s), species_transitions
+                                      (S, K, K, n_s)
     /run/stats, /run/metadata  attrs: Run.stats, Run.metadata
     /checkpoint             attrs: time [s], period_index, engine, rng_state (JSON text)
                             datasets: counters and every array of ``engine.state()``
@@ -38,11 +45,13 @@ import h5py
 import numpy as np
 
 from ..geometry import CONTAINERS, PeriodicBox, container_fields, container_from_fields
-from ..params import Grains, ParameterError
-from ._attrs import from_attr, read_attrs, write_attrs
+from ..params import PAIR_TABLES, Grains, Mixture, ParameterError
+from ._attrs import from_attr, read_attrs, to_attr, write_attrs
 from .atomic import write_atomically
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: The schema versions read: 1 (one Grains) and 2 (a Mixture too).
+SCHEMA_VERSIONS = (1, 2)
 FORMAT = "granular-demon run"
 _CONTAINERS = CONTAINERS
 _BIT_GENERATORS = ("PCG64", "PCG64DXSM", "Philox", "SFC64")
@@ -143,6 +152,119 @@ class Run:
         return fillings(self, ax)
 
 
+# -- grains as plain values --------------------------------------------------------------------------
+def _pair_rows(table) -> tuple | None:
+    """A Mixture's pair table as rows (i, j, value), i <= j, in order (None: not given)."""
+    if table is None:
+        return None
+    return tuple((i, j, v) for (i, j), v in sorted(table.items()))
+
+
+def _pair_table(rows, name: str) -> dict | None:
+    """The pair table of rows (i, j, value) or of their numbers in a row (None: not given)."""
+    if rows is None:
+        return None
+    arr = np.asarray(rows, dtype=float)
+    if arr.size % 3:
+        raise ParameterError(f"{name}={rows!r} must be rows (i, j, value): a multiple of 3 numbers",
+                             fields=(name,))
+    table = {}
+    for i, j, value in arr.reshape(-1, 3):
+        if not (i == int(i) and j == int(j)):
+            raise ParameterError(f"{name}: ({i}, {j}) must be integer species indices",
+                                 fields=(name,))
+        table[(int(i), int(j))] = float(value)
+    return table
+
+
+def grains_fields(grains) -> dict:
+    """The grains of a run as flat plain values (what a run's metadata records under
+    ``grains.``): the :class:`Grains` fields, or for a :class:`Mixture` ``species`` (the number
+    of species), ``<s>.<field>`` for the fields of species s, and each pair table
+    (``pair_restitution``, ...) as the numbers i, j, value of its rows in a row (``None``: not
+    given). :func:`grains_from_fields` rebuilds them.
+
+    Examples
+    --------
+    >>> mix = Mixture([Grains(n_grains=20), Grains(n_grains=5, radius=1e-3)],
+    ...               pair_restitution={(0, 1): 0.8})
+    >>> fields = grains_fields(mix)
+    >>> fields["species"], fields["1.radius"], fields["pair_restitution"], fields["pair_friction"]
+    (2, 0.001, (0, 1, 0.8), None)
+    >>> grains_from_fields(fields) == mix
+    True
+    """
+    if isinstance(grains, Grains):
+        return dataclasses.asdict(grains)
+    if not isinstance(grains, Mixture):
+        raise ParameterError(f"grains={grains!r} must be an edmd.Grains or an edmd.Mixture",
+                             fields=("grains",))
+    out = {"species": grains.n_species}
+    for s, g in enumerate(grains.species):
+        out.update({f"{s}.{k}": v for k, v in dataclasses.asdict(g).items()})
+    for keyword in PAIR_TABLES.values():
+        rows = _pair_rows(getattr(grains, keyword))
+        out[keyword] = None if rows is None else tuple(x for row in rows for x in row)
+    return out
+
+
+def grains_from_fields(values: dict):
+    """The :class:`Grains` or :class:`Mixture` that :func:`grains_fields` describes."""
+    values = dict(values)
+    if "species" not in values:
+        return Grains(**values)
+    n = values.pop("species")
+    if not (isinstance(n, (int, np.integer)) and n >= 1):
+        raise ParameterError(f"species={n!r} must be an integer >= 1 (the number of species)",
+                             fields=("species",))
+    tables = {k: _pair_table(values.pop(k), k) for k in PAIR_TABLES.values() if k in values}
+    species = []
+    for s in range(n):
+        prefix = f"{s}."
+        species.append(Grains(**{k[len(prefix):]: values.pop(k) for k in list(values)
+                                 if k.startswith(prefix)}))
+    if values:
+        raise ParameterError(f"unknown mixture fields {sorted(values)}: allowed are species, "
+                             f"<s>.<Grains field> for s in 0..{n - 1} and "
+                             f"{', '.join(PAIR_TABLES.values())}", fields=sorted(values))
+    return Mixture(species, **tables)
+
+
+def _write_grains(group, grains) -> None:
+    """/parameters/grains: the Grains fields, or a Mixture's species and pair tables."""
+    if isinstance(grains, Grains):
+        write_attrs(group, dataclasses.asdict(grains))
+        return
+    write_attrs(group, {"species": grains.n_species})
+    for keyword in PAIR_TABLES.values():
+        rows = _pair_rows(getattr(grains, keyword))
+        group.attrs[keyword] = to_attr(keyword, None if rows is None else
+                                       np.array(rows, dtype=float).reshape(-1, 3))
+    for s, g in enumerate(grains.species):
+        write_attrs(group.create_group(f"species_{s}"), dataclasses.asdict(g))
+
+
+def _read_grains(group, where: str):
+    """The Grains or Mixture of /parameters/grains."""
+    values = read_attrs(group)
+    if "species" not in values:
+        if len(group):
+            raise RunFileError(f"{where}: /parameters/grains holds groups {sorted(group)} but "
+                               "no species count")
+        return _dataclass_from_attrs(Grains, values, where)
+    n = values.pop("species")
+    names = [f"species_{s}" for s in range(n)] if isinstance(n, int) and n >= 1 else None
+    if names is None or sorted(group) != sorted(names):
+        raise RunFileError(f"{where}: /parameters/grains says species={n!r} and holds groups "
+                           f"{sorted(group)}: a mixture of n species holds species_0 .. "
+                           "species_<n-1>")
+    unknown = set(values) - set(PAIR_TABLES.values())
+    if unknown:
+        raise RunFileError(f"{where}: unknown fields {sorted(unknown)} for a Mixture")
+    species = [_dataclass_from_attrs(Grains, read_attrs(group[name]), where) for name in names]
+    return Mixture(species, **{k: _pair_table(v, k) for k, v in values.items()})
+
+
 # -- the run file ---------------------------------------------------------------------------------
 def _dataclass_from_attrs(cls, values: dict, where: str):
     names = {f.name for f in dataclasses.fields(cls)}
@@ -224,7 +346,7 @@ class RunFile:
     Attributes
     ----------
     container, grains
-        The geometry and grain parameters.
+        The geometry and grain parameters (a :class:`Grains` or a :class:`Mixture`).
     engine : str
         Engine name.
     engine_options : dict
@@ -251,7 +373,7 @@ class RunFile:
     """
 
     container: object
-    grains: Grains
+    grains: Grains | Mixture
     engine: str
     run: Run
     snapshots: Snapshots
@@ -265,6 +387,11 @@ class RunFile:
     checkpoint: Checkpoint | None = None
     complete: bool = False
     package_version: str = ""
+
+    @property
+    def schema_version(self) -> int:
+        """The schema of this file: 1 for one :class:`Grains`, 2 for a :class:`Mixture`."""
+        return 2 if isinstance(self.grains, Mixture) else 1
 
     @property
     def periods_done(self) -> int:
@@ -310,6 +437,9 @@ def _datasets_of(rf: RunFile) -> dict:
            "run/transitions": np.asarray(r.transitions, np.int64),
            "run/times": np.asarray(r.times, np.float64),
            "run/kinetic_energy": np.asarray(r.kinetic_energy, np.float64)}
+    if isinstance(rf.grains, Mixture):
+        out["run/species_fillings"] = np.asarray(r.species_fillings, np.int64)
+        out["run/species_transitions"] = np.asarray(r.species_transitions, np.int64)
     if rf.checkpoint is not None:
         out["checkpoint/counters"] = np.asarray(rf.checkpoint.counters, np.int64)
         for key, value in rf.checkpoint.state.items():
@@ -345,7 +475,7 @@ def write_run_file(path, rf: RunFile) -> None:
 
 def _fill(f, rf: RunFile, datasets: dict, version: str) -> None:
     f.attrs["format"] = FORMAT
-    f.attrs["schema_version"] = SCHEMA_VERSION
+    f.attrs["schema_version"] = rf.schema_version
     f.attrs["complete"] = bool(rf.complete)
     h5md = f.create_group("h5md")
     h5md.attrs["version"] = np.array([1, 1])
@@ -361,7 +491,7 @@ def _fill(f, rf: RunFile, datasets: dict, version: str) -> None:
                        "snapshot_every": int(rf.snapshot_every),
                        "initial_fillings": rf.initial_fillings})
     write_attrs(par.create_group("container"), container_fields(rf.container))
-    write_attrs(par.create_group("grains"), dataclasses.asdict(rf.grains))
+    _write_grains(par.create_group("grains"), rf.grains)
     write_attrs(par.create_group("engine_options"), rf.engine_options)
     for path, arr in datasets.items():
         f.create_dataset(path, data=arr)
@@ -451,9 +581,9 @@ def _read(f, path: Path) -> RunFile:
     if from_attr(f.attrs.get("format", b"")) != FORMAT:
         raise RunFileError(f"{path}: not a {FORMAT} file")
     version = from_attr(f.attrs.get("schema_version", -1))
-    if version != SCHEMA_VERSION:
+    if version not in SCHEMA_VERSIONS:
         raise RunFileError(f"{path}: schema_version={version!r} is not supported: it must be "
-                           f"{SCHEMA_VERSION}")
+                           f"one of {SCHEMA_VERSIONS}")
     digest, datasets = _digest(f)
     if digest != from_attr(f.attrs.get("checksum", "")):
         raise RunFileError(f"{path}: checksum mismatch: the file is corrupt")
@@ -465,7 +595,7 @@ def _read(f, path: Path) -> RunFile:
         container = container_from_fields(_CONTAINERS[ctype], read_attrs(f["parameters/container"]))
     except (TypeError, ValueError) as exc:
         raise RunFileError(f"{path}: its container cannot be rebuilt ({exc})") from None
-    grains = _dataclass_from_attrs(Grains, read_attrs(f["parameters/grains"]), str(path))
+    grains = _read_grains(f["parameters/grains"], str(path))
     fill, trans = datasets["run/fillings"], datasets["run/transitions"]
     times, energy = datasets["run/times"], datasets["run/kinetic_energy"]
     s = len(fill) - 1
@@ -474,8 +604,10 @@ def _read(f, path: Path) -> RunFile:
             energy.shape != (s + 1,) or (s >= 0 and fill.sum(axis=1).tolist() !=
                                          [grains.n_grains] * (s + 1)):
         raise RunFileError(f"{path}: inconsistent /run datasets")
+    species_fill, species_trans = _species_datasets(datasets, grains, fill, trans, path)
     run = Run(fillings=fill, transitions=trans, times=times, kinetic_energy=energy,
-              stats=read_attrs(f["run/stats"]), metadata=read_attrs(f["run/metadata"]))
+              stats=read_attrs(f["run/stats"]), metadata=read_attrs(f["run/metadata"]),
+              species_fillings=species_fill, species_transitions=species_trans)
     checkpoint = None
     if "checkpoint" in f:
         c = read_attrs(f["checkpoint"])
@@ -507,6 +639,28 @@ def _read(f, path: Path) -> RunFile:
                    package_version=str(par["package_version"]))
 
 
+def _species_datasets(datasets, grains, fill, trans, path):
+    """A mixture's /run/species_fillings and species_transitions, checked against the totals
+    and the species' counts (None, None for one Grains)."""
+    names = ("run/species_fillings", "run/species_transitions")
+    if not isinstance(grains, Mixture):
+        if any(name in datasets for name in names):
+            raise RunFileError(f"{path}: species datasets in a run file of one species")
+        return None, None
+    missing = [name for name in names if name not in datasets]
+    if missing:
+        raise RunFileError(f"{path}: a run file of a mixture without /{missing[0]}")
+    sf, st = (datasets[name] for name in names)
+    ns = grains.n_species
+    if sf.shape != (*fill.shape, ns) or st.shape != (*trans.shape, ns) or \
+            not np.array_equal(sf.sum(axis=2), fill) or not np.array_equal(st.sum(axis=3), trans) \
+            or not (sf.sum(axis=1) == np.array(grains.counts)).all():
+        raise RunFileError(f"{path}: inconsistent /run species datasets (they must have a species "
+                           f"axis of {ns}, sum to the fillings and transitions and keep the "
+                           f"counts {list(grains.counts)})")
+    return sf, st
+
+
 def load(path) -> Run:
     """The :class:`~edmd.Run` recorded in a run file (verified; see :func:`read_run_file`),
     e.g. ``edmd.load("run.h5").fillings``."""
@@ -534,4 +688,4 @@ def _objects_of(metadata: dict):
     def fields(prefix):
         return {k[len(prefix):]: v for k, v in metadata.items() if k.startswith(prefix)}
     return (container_from_fields(kinds[metadata["container"]], fields("container.")),
-            Grains(**fields("grains.")))
+            grains_from_fields(fields("grains.")))

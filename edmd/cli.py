@@ -100,6 +100,38 @@ def _gravity(text: str) -> tuple[float, ...]:
     return values
 
 
+#: The form of ``--mixture``, quoted by its errors.
+MIXTURE_FORM = ("COUNT:RADIUS[:DENSITY] for each species, separated by commas, e.g. "
+                "2000:0.5,250:1.0 (grains, radius [mm], density [kg/m^3], default 2500)")
+
+
+def _mixture(text: str) -> tuple:
+    """``--mixture``: ``"2000:0.5,250:1.0:3000"`` -> ((2000, 0.5, None), (250, 1.0, 3000.0)),
+    counts, radii [mm] and densities [kg/m^3] (None: the Grains default) of the species."""
+    species = []
+    for item in text.split(","):
+        parts = item.strip().split(":")
+        try:
+            if len(parts) not in (2, 3):
+                raise ValueError
+            count, radius = int(parts[0]), float(parts[1])
+            density = float(parts[2]) if len(parts) == 3 else None
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} must be {MIXTURE_FORM}") from None
+        if count < 1 or not (math.isfinite(radius) and radius > 0) or \
+                (density is not None and not (math.isfinite(density) and density > 0)):
+            raise argparse.ArgumentTypeError(
+                f"{text!r}: species {item.strip()!r} is out of range: COUNT must be an integer "
+                f">= 1, RADIUS > 0 [mm] and DENSITY > 0 [kg/m^3]; the form: {MIXTURE_FORM}")
+        species.append((count, radius, density))
+    return tuple(species)
+
+
+def _mixture_text(species) -> str:
+    """``--mixture`` as typed (normalised)."""
+    return ",".join(f"{n}:{r:g}" + ("" if d is None else f":{d:g}") for n, r, d in species)
+
+
 def _add_simulation_options(p, *, sweep=False) -> None:
     g = p.add_argument_group("container (paper units; defaults: the paper's cell, or those of "
                              "edmd.ShakenBox)")
@@ -135,7 +167,12 @@ def _add_simulation_options(p, *, sweep=False) -> None:
         g.add_argument("--grains", type=_int_list, required=True,
                        help="numbers of grains to sweep, e.g. 300,600,900")
     else:
-        g.add_argument("--grains", type=_counting(1), required=True, help="number of grains")
+        one = g.add_mutually_exclusive_group(required=True)
+        one.add_argument("--grains", type=_counting(1), help="number of grains")
+        one.add_argument("--mixture", type=_mixture, metavar="COUNT:RADIUS[:DENSITY],...",
+                         help="grains of several species instead: the count, radius [mm] and "
+                              "optionally density [kg/m^3] of each, e.g. 2000:0.5,250:1.0; the "
+                              "other grain options apply to every species")
     g.add_argument("--radius", type=float, default=None, help="grain radius [mm] (0.5)")
     paper = ", ".join(f"{k} {v:g}" for k, v in PAPER_GRAINS.items())
     g.add_argument("--restitution", type=float, default=None,
@@ -189,7 +226,32 @@ def _parameters(a) -> dict:
         params["drive_stop"] = a.stop_drive_at / f
     if a.fillings is not None:
         params["fillings"] = tuple(a.fillings)
+    if getattr(a, "mixture", None) is not None:
+        if a.radius is not None:
+            raise UserError("--radius is not an option with --mixture: give each species' "
+                            f"radius there, {MIXTURE_FORM}")
+        del params["radius"]
+        params["species"] = tuple({"n_grains": n, "radius": r * MM,
+                                   **({} if d is None else {"density": d})} for n, r, d in a.mixture)
     return params
+
+
+def split(params: dict):
+    """Container, grains, engine, engine options and fillings of the command line's SI
+    parameters (:func:`edmd.simulation.split_parameters`), with ``species``: a tuple of the
+    fields (``n_grains``, ``radius``, ``density``) that set each species of an
+    :class:`edmd.Mixture` apart, the other grain fields applying to every species."""
+    import dataclasses
+
+    from .params import Mixture
+    from .simulation import split_parameters
+    params = dict(params)
+    species = params.pop("species", None)
+    if species is None:
+        return split_parameters(params)
+    container, common, *rest = split_parameters({**params, "n_grains": 1})
+    return (container, Mixture([dataclasses.replace(common, **fields) for fields in species]),
+            *rest)
 
 
 #: Cell and grain options given in mm: SI field name -> option.
@@ -207,6 +269,9 @@ def _in_paper_units(a):
         yield
     except ValueError as exc:
         fields = getattr(exc, "fields", ()) or (str(exc).split("=", 1)[0],)
+        mixture = getattr(a, "mixture", None)
+        if mixture is not None and set(fields) & {"n_grains", "radius", "density"}:
+            raise UserError(f"--mixture={_mixture_text(mixture)} is out of range ({exc})") from None
         for field in fields:
             value = getattr(a, field, None)
             if value is None:
@@ -266,16 +331,28 @@ def cmd_run(a) -> int:
                   hint=f"resume it with 'granular-demon resume {a.out}'")
     a.interrupt_hint = f"resume with '{PROG} resume {out}'"
     params = _parameters(a)
-    params["n_grains"] = a.grains
+    if a.grains is not None:
+        params["n_grains"] = a.grains
     with _in_paper_units(a):
-        sim = Simulation.from_parameters(params, seed=a.seed)
+        container, grains, engine, engine_options, fillings = split(params)
+        sim = Simulation(container, grains, seed=a.seed, engine=engine, fillings=fillings,
+                         engine_options=engine_options)
     if a.seed is None:
         print(f"seed {sim.seed} (repeat this run with --seed {sim.seed})")
     run = sim.run(a.periods, out=out, checkpoint_every=a.checkpoint_every,
                   snapshot_every=a.snapshot_every, progress=not a.quiet)
-    print(f"{out}: {run.n_samples} periods, final fillings {run.fillings[-1].tolist()}, "
-          f"{run.stats['events_per_s']:.3g} events/s")
+    print(f"{out}: {run.n_samples} periods, final fillings {run.fillings[-1].tolist()}"
+          + _species_text(run) + f", {run.stats['events_per_s']:.3g} events/s")
     return 0
+
+
+def _species_text(run) -> str:
+    """The final fillings of each species of a mixture (nothing for one species)."""
+    if run.n_species == 1:
+        return ""
+    last = run.species_fillings[-1]
+    return " (" + "; ".join(f"species {s + 1}: {last[:, s].tolist()}"
+                            for s in range(run.n_species)) + ")"
 
 
 def cmd_resume(a) -> int:
@@ -287,7 +364,8 @@ def cmd_resume(a) -> int:
         return 0
     a.interrupt_hint = f"resume with '{PROG} resume {a.file}'"
     run = Simulation.resume(a.file, n_periods=a.periods, progress=not a.quiet)
-    print(f"{a.file}: {run.n_samples} periods, final fillings {run.fillings[-1].tolist()}")
+    print(f"{a.file}: {run.n_samples} periods, final fillings {run.fillings[-1].tolist()}"
+          + _species_text(run))
     return 0
 
 
@@ -432,7 +510,7 @@ def cmd_flux(a) -> int:
     if a.fit:
         cell, grains = files[0].container, files[0].grains
         lam = min(cell.compartment_size) if hasattr(cell, "compartment_size") else cell.length
-        s = math.pi * grains.radius**2 / lam**2
+        s = _cross_section(grains) / lam**2
         sigma = stats.standard_error
         ok = np.isfinite(sigma) & (sigma > 0)
         try:
@@ -455,6 +533,13 @@ def cmd_flux(a) -> int:
             save_fit.write_text(json.dumps(values, indent=1))
             print(f"wrote {save_fit}")
     return 0
+
+
+def _cross_section(grains) -> float:
+    """pi R^2 of a grain [m^2]; of a mixture, its mean over the grains."""
+    from .params import mixture_of
+    mix = mixture_of(grains)
+    return sum(n * math.pi * g.radius**2 for n, g in zip(mix.counts, mix.species)) / mix.n_grains
 
 
 def _fit_warnings(fit, n) -> list[str]:

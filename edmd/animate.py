@@ -2,7 +2,8 @@
 
 The frames are the snapshots stored in a run file (``Simulation.run(..., out=path,
 snapshot_every=k)`` or ``granular-demon run --snapshot-every k``). Each frame shows the
-grains to scale [mm], coloured by compartment (the colours of :mod:`edmd.plot`), in a top
+grains to scale [mm] (each with its own radius), coloured by compartment (the colours of
+:mod:`edmd.plot`; a mixture of several species by species, with a legend), in a top
 view (x, y) and a side view (x, z, seen along y, with the pistons at their positions at
 that instant and the partition walls), and the fillings n_i against t / T drawn up to the
 frame's time. The GIF is written with matplotlib's ``PillowWriter``.
@@ -95,7 +96,7 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
     from matplotlib.animation import PillowWriter
     from matplotlib.collections import EllipseCollection
 
-    from .plot import compartment_colours
+    from .plot import _Drawing, compartment_colours
 
     if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
         raise ParameterError(f"fps={fps!r} must be a number > 0 [frames/s]")
@@ -109,7 +110,8 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
                              "granular-demon run --snapshot-every k) to animate it")
     idx = _frame_indices(frames, len(snaps))
     out = Path(out)
-    cell, run, radius = rf.container, rf.run, rf.grains.radius
+    cell, run = rf.container, rf.run
+    drawing = _Drawing(rf.grains, rf.grains.n_grains)
     K = cell.n_compartments
     colours = np.array(compartment_colours(K))
     period = getattr(cell, "period", None)
@@ -119,9 +121,10 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
     with matplotlib.rc_context({"font.size": 9}):
         fig = plt.figure(figsize=(10, 4.2))
         grid = fig.add_gridspec(1, 3, width_ratios=(lx / ly, lx / (z_hi - z_lo), 1.7),
-                                left=0.05, right=0.98, wspace=0.25)
+                                left=0.05, right=0.98, wspace=0.25,
+                                bottom=0.22 if drawing.by_species else None)   # room for the legend
         top, side, fill = (fig.add_subplot(grid[0, i]) for i in range(3))
-        d = 2 * radius / MM
+        d = 2 * drawing.radii / MM
         disks = {}
         for ax, name in ((top, "top"), (side, "side")):
             disks[name] = EllipseCollection(d, d, 0.0, units="xy", offsets=np.zeros((1, 2)),
@@ -131,6 +134,8 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
         # top view: the cross-section and the partition planes
         top.set(xlim=(0, lx / MM), ylim=(0, ly / MM), aspect="equal", xlabel="x [mm]",
                 ylabel="y [mm]", title="top")
+        drawing.legend(fig, loc="lower left", ncol=len(drawing.labels or ()), title="species",
+                       bbox_to_anchor=(0.05, 0.01))
         pistons = []
         if not box:
             for wall in outline(cell.kernel_array()):
@@ -153,6 +158,7 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
                  title="fillings")
         fill.legend(loc="upper left", fontsize="small", ncol=2)
         heading = fig.suptitle("")
+        mixed = f" ({', '.join(drawing.labels)})" if drawing.by_species else ""
 
         writer = PillowWriter(fps=fps)
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -162,7 +168,7 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
             for i in tqdm(idx, unit="frame", disable=not progress, desc=out.name):
                 pos, t = snaps.position[i], float(snaps.time[i])
                 comp = cell.compartment_of(pos)
-                face = colours[comp]
+                face = colours[comp] if not drawing.by_species else drawing.colours[drawing.species]
                 for name, cols in (("top", [0, 1]), ("side", [0, 2])):
                     disks[name].set_offsets(pos[:, cols] / MM)
                     disks[name].set_facecolors(face)
@@ -178,7 +184,7 @@ def animate(run_or_path, out="run.gif", *, fps: float = 10.0, frames=None, dpi: 
                 now.set_xdata([tx, tx])
                 when = f"t = {tx:g} T" if period else f"t = {tx:g} s"
                 heading.set_text(title if title is not None else
-                                 f"N = {rf.grains.n_grains}: {when}   fillings "
+                                 f"N = {rf.grains.n_grains}{mixed}: {when}   fillings "
                                  f"{np.bincount(comp, minlength=K).tolist()}")
                 writer.grab_frame()
         plt.close(fig)

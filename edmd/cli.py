@@ -710,6 +710,10 @@ def cmd_plot(a) -> int:
         fig = diagram.plot().figure
     elif a.kind == "fillings":
         fig = plot.fillings([rf.run for rf in _run_files(a.files)]).figure
+    elif a.kind == "species":
+        if len(a.files) > 1:
+            raise UserError("'plot species' draws one run file: give one")
+        fig = plot.species_fillings(_run_files(a.files)[0].run).figure
     elif a.kind == "flux":
         import reduced
         _files, stats = _pooled_flux(a.files)
@@ -725,11 +729,11 @@ def cmd_plot(a) -> int:
         rf = _run_files(a.files[:1])[0]
         positions, label = plot.frame(rf, a.frame)
         if a.kind == "topview":
-            fig = plot.topview(positions, rf.container, rf.grains.radius, title=label)[0, 0].figure
+            fig = plot.topview(positions, rf.container, rf.grains, title=label)[0, 0].figure
         elif a.kind == "snapshot3d":
-            fig = plot.snapshot3d(positions, rf.container, title=label).figure
+            fig = plot.snapshot3d(positions, rf.container, title=label, grains=rf.grains).figure
         else:
-            fig = plot.cell_picture(positions, rf.container, rf.grains.radius, title=label)
+            fig = plot.cell_picture(positions, rf.container, rf.grains, title=label)
     _save_figure(fig, out)
     return 0
 
@@ -830,7 +834,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_diagram)
 
     r = sub.add_parser("plot", help="figures to PNG/PDF")
-    r.add_argument("kind", choices=("fillings", "flux", "topview", "snapshot3d", "cell", "diagram"))
+    r.add_argument("kind", choices=("fillings", "species", "flux", "topview", "snapshot3d", "cell",
+                                    "diagram"),
+                   help="species: the fillings of each species of a mixture (shares of its grains)")
     r.add_argument("files", nargs="+", help="run files (a diagram .npz for 'diagram')")
     r.add_argument("--frame", type=int, default=-1,
                    help="snapshot index (-1: last; the checkpoint if none)")

@@ -76,6 +76,11 @@ def _int_list(text: str) -> list[int]:
     return values
 
 
+def _fillings(text: str) -> list[list[int]]:
+    """``--fillings``: one list of integers per species, separated by '/'."""
+    return [_int_list(part) for part in text.split("/")]
+
+
 def _float_pair(text: str) -> tuple[float, float]:
     try:
         lo, hi = (float(x) for x in text.split(","))
@@ -183,8 +188,10 @@ def _add_simulation_options(p, *, sweep=False) -> None:
                    help="Coulomb friction mu (default: edmd.Grains.paper's)")
     g.add_argument("--tangential-restitution", type=float, default=None,
                    help=f"Walton's beta0 of rough grains (default: edmd.Grains.paper's; {paper})")
-    g.add_argument("--fillings", type=_int_list, default=None,
-                   help="grains per compartment at the start, e.g. 100,50,50,100")
+    g.add_argument("--fillings", type=_int_list if sweep else _fillings, default=None,
+                   help="grains per compartment at the start, e.g. 100,50,50,100"
+                        + ("" if sweep else "; with --mixture one list per species separated "
+                           "by '/', e.g. 30,10,10,10/8,1,1,0"))
     g = p.add_argument_group("run")
     g.add_argument("--periods", type=_counting(1), required=True, help="number of drive periods")
     g.add_argument("--engine", choices=("event", "soft"), default="event",
@@ -224,9 +231,18 @@ def _parameters(a) -> dict:
         from .geometry import SpaceGrainsCell
         f = a.frequency if a.frequency is not None else SpaceGrainsCell().frequency
         params["drive_stop"] = a.stop_drive_at / f
+    mixture = getattr(a, "mixture", None)
     if a.fillings is not None:
-        params["fillings"] = tuple(a.fillings)
-    if getattr(a, "mixture", None) is not None:
+        lists = a.fillings if mixture is not None or isinstance(a.fillings[0], list) else [a.fillings]
+        if len(lists) != (1 if mixture is None else len(mixture)) or \
+                len({len(x) for x in lists}) != 1:
+            raise UserError(f"--fillings={'/'.join(','.join(map(str, x)) for x in lists)} must be "
+                            + ("one list of grains per compartment, e.g. 100,50,50,100"
+                               if mixture is None else
+                               f"{len(mixture)} lists of grains per compartment, one per species "
+                               "of --mixture, separated by '/', e.g. 30,10,10,10/8,1,1,0"))
+        params["fillings"] = tuple(lists[0]) if mixture is None else tuple(zip(*lists))
+    if mixture is not None:
         if a.radius is not None:
             raise UserError("--radius is not an option with --mixture: give each species' "
                             f"radius there, {MIXTURE_FORM}")

@@ -359,8 +359,8 @@ class RunFile:
         Period index of the first sample.
     checkpoint_every, snapshot_every : int
         Periods between checkpoints and between snapshots (0: none).
-    initial_fillings : tuple of int or None
-        Fillings requested for the start.
+    initial_fillings : tuple of int, tuple of tuples of int, or None
+        Fillings requested for the start (of a mixture: K tuples of one count per species).
     run : Run
         The samples so far.
     checkpoint : Checkpoint or None
@@ -634,7 +634,7 @@ def _read(f, path: Path) -> RunFile:
                    start_period=int(par["start_period"]),
                    checkpoint_every=int(par["checkpoint_every"]),
                    snapshot_every=int(par["snapshot_every"]),
-                   initial_fillings=None if fillings0 is None else tuple(int(x) for x in fillings0),
+                   initial_fillings=None if fillings0 is None else _integers(fillings0),
                    checkpoint=checkpoint, complete=bool(from_attr(f.attrs["complete"])),
                    package_version=str(par["package_version"]))
 
@@ -659,6 +659,12 @@ def _species_datasets(datasets, grains, fill, trans, path):
                            f"axis of {ns}, sum to the fillings and transitions and keep the "
                            f"counts {list(grains.counts)})")
     return sf, st
+
+
+def _integers(values) -> tuple:
+    """Nested sequences of numbers as nested tuples of int (the fillings of a mixture:
+    compartments x species)."""
+    return tuple(_integers(x) if isinstance(x, (list, tuple)) else int(x) for x in values)
 
 
 def load(path) -> Run:

@@ -129,14 +129,14 @@ def _soft_push(geom, point, t, n, depth=1e-6):
     normal n (stiffness 1 N/m, no damping, no friction; the pistons' motion does not enter):
     its acceleration."""
     from edmd.engines.soft import kernel as sk
-    params = np.zeros(sk.S_SIZE)
-    params[sk.S_KN_WALL], params[sk.S_RADIUS], params[sk.S_MASS], params[sk.S_INERTIA] = \
-        1.0, R, 1.0, 1.0
+    params = np.zeros(sk.S_HEAD + sk.SW_SIZE + sk.SPP_SIZE)
+    params[sk.S_KN], params[sk.S_RADIUS], params[sk.S_SPECIES] = 1.0, R, 1
+    props = sk.GrainProps(np.array([R]), np.ones(1), np.ones(1), np.zeros(1, np.int64))
     pos = (np.asarray(point) + depth * np.asarray(n))[None, :]
     acc, alpha = np.zeros((1, 3)), np.zeros((1, 3))
     vel = np.array([[0.0, 0.0, 0.0]])
     no_pairs = np.zeros(0, np.int64)
-    sk.forces(t, t, pos, pos.copy(), vel, np.zeros((1, 3)), acc, alpha, geom, params, False,
+    sk.forces(t, t, pos, pos.copy(), vel, np.zeros((1, 3)), acc, alpha, geom, params, props, False,
               no_pairs, no_pairs, 0, np.zeros(sk.SC_SIZE, np.int64), False, np.zeros((1, 1, 3)),
               np.zeros((1, 1, 3)))
     return acc[0]

@@ -46,7 +46,7 @@ import numba
 import numpy as np
 
 from ... import layout as lay
-from ...params import INERTIA_FACTOR, ParameterError, SoftContact
+from ...params import INERTIA_FACTOR, ParameterError, SoftContact, mixture_of
 from .. import cells
 from ..base import Engine
 from . import kernel as k
@@ -117,6 +117,14 @@ def tangential_stiffness_for(beta0, effective_mass, contact_duration, restitutio
     q = INERTIA_FACTOR
     t_plus = repulsive_duration(contact_duration, restitution)
     return -math.log(-beta0) * effective_mass / ((1.0 + 1.0 / q) * t_plus)
+
+
+def _default_tangential_stiffness(contact: SoftContact) -> float:
+    """The default k_t [kg/s] of a contact: its sticking relaxation time ``q m_eff / ((1 + q)
+    k_t)`` is :data:`TANGENTIAL_RELAXATION` of its duration."""
+    q = INERTIA_FACTOR
+    return (q / (1 + q) * contact.effective_mass
+            / (TANGENTIAL_RELAXATION * contact.contact_duration))
 
 
 def _counter_dict(c: np.ndarray) -> dict:
@@ -197,9 +205,15 @@ class SoftEngine(Engine):
         v = container.impact_speed if impact_speed is None else float(impact_speed)
         if not v > 0:
             raise ParameterError(f"impact_speed={impact_speed!r} must be > 0 [m/s]")
-        self.pair_contact = SoftContact.from_grains(grains, v)
-        self.wall_contact = SoftContact.from_grains(
-            grains, v, restitution=grains.effective_wall_restitution, effective_mass=grains.mass)
+        mix = mixture_of(grains)
+        ns = mix.n_species
+        #: the contacts of each ordered pair of species, and of each species with a wall
+        self.pair_contacts = [[mix.soft_contact(a, b, v) for b in range(ns)] for a in range(ns)]
+        self.wall_contacts = [mix.soft_contact(a, None, v) for a in range(ns)]
+        # the shortest pair contact sets the time step (one species: its only one)
+        self.pair_contact = min((c for row in self.pair_contacts for c in row),
+                                key=lambda c: c.contact_duration)
+        self.wall_contact = self.wall_contacts[0]
         if not (isinstance(steps_per_contact, (int, np.integer)) and steps_per_contact >= 4):
             raise ParameterError(f"steps_per_contact={steps_per_contact!r} must be an integer >= 4")
         t_c = self.pair_contact.contact_duration
@@ -209,28 +223,33 @@ class SoftEngine(Engine):
             raise ParameterError(f"dt={dt!r} is out of range: dt must be in (0, t_contact/4] = "
                                  f"(0, {t_c / 4:g}] [s]")
         self._dt = float(dt)
-        if tangential_stiffness is None:
-            q = INERTIA_FACTOR
-            tangential_stiffness = (q / (1 + q) * self.pair_contact.effective_mass
-                                    / (TANGENTIAL_RELAXATION * t_c))
-        if not (math.isfinite(tangential_stiffness) and tangential_stiffness >= 0):
+        if tangential_stiffness is not None and not (math.isfinite(tangential_stiffness)
+                                                     and tangential_stiffness >= 0):
             raise ParameterError(f"tangential_stiffness={tangential_stiffness!r} must be >= 0 [kg/s]")
+        self._kt = [[_default_tangential_stiffness(c) if tangential_stiffness is None
+                     else float(tangential_stiffness) for c in row] for row in self.pair_contacts]
+        r_max = mix.largest_radius
         if skin is None:
-            skin = SKIN * grains.radius
+            skin = SKIN * r_max
         if not (math.isfinite(skin) and skin >= 0):
             raise ParameterError(f"skin={skin!r} must be >= 0 [m]")
-        p = np.zeros(k.S_SIZE)
-        p[k.S_KN] = self.pair_contact.stiffness
-        p[k.S_GAMMA] = self.pair_contact.damping
-        p[k.S_KN_WALL] = self.wall_contact.stiffness
-        p[k.S_GAMMA_WALL] = self.wall_contact.damping
-        p[k.S_KT] = tangential_stiffness
-        p[k.S_MU] = grains.friction
-        p[k.S_RADIUS] = grains.radius
-        p[k.S_MASS] = grains.mass
-        p[k.S_INERTIA] = INERTIA_FACTOR * grains.mass * grains.radius**2
-        p[k.S_SKIN] = skin
+        mu = mix.pair_table("friction")
+        p = np.zeros(k.S_HEAD + ns * k.SW_SIZE + ns * ns * k.SPP_SIZE)
+        p[k.S_KN], p[k.S_SKIN], p[k.S_RADIUS] = self.pair_contact.stiffness, skin, r_max
+        p[k.S_ROT] = float(mu.max() > 0 or any(g.friction > 0 for g in mix.species))
+        p[k.S_SPECIES] = ns
+        for a, g in enumerate(mix.species):
+            r = k.wall_row(p, a)
+            p[r + k.SW_GAMMA], p[r + k.SW_MU] = self.wall_contacts[a].damping, g.friction
+            p[r + k.SW_KT] = self._kt[a][a]
+            for b in range(ns):
+                r = k.pair_row(p, a, b)
+                p[r + k.SPP_GAMMA], p[r + k.SPP_MU] = self.pair_contacts[a][b].damping, mu[a, b]
+                p[r + k.SPP_KT] = self._kt[a][b]
         self.params = p
+        radius, mass = mix.per_grain("radius"), mix.per_grain("mass")
+        self.props = k.GrainProps(radius, mass, INERTIA_FACTOR * mass * radius**2,
+                                  mix.species_index.astype(np.int64))
         self.periodic = lay.is_box(self.geom)
         self.pos = np.array(positions, dtype=np.float64).reshape(n, 3)
         if self.periodic:
@@ -253,7 +272,7 @@ class SoftEngine(Engine):
         self._build()
         with self._threads():
             k.forces(self.time, self.time, self.pos, self.pos, self.vel, self.omega, self.acc,
-                     self.alpha, self.geom, self.params, self.periodic, self._pair_i,
+                     self.alpha, self.geom, self.params, self.props, self.periodic, self._pair_i,
                      self._pair_j, int(self._n_pairs[0]), self.counters, False, self._buf_acc,
                      self._buf_alpha)
         if accelerations is not None:
@@ -263,7 +282,7 @@ class SoftEngine(Engine):
 
     def _setup_cells(self):
         g, n = self.geom, self.pos.shape[0]
-        reach = 2 * self.grains.radius + self.params[k.S_SKIN]
+        reach = 2 * self.params[k.S_RADIUS] + self.params[k.S_SKIN]
         self.origin, self.ncell, self.cell_size = cells.grid(g, reach)
         self._head = np.full(int(np.prod(self.ncell)), -1, np.int64)
         self._nxt = np.empty(n, np.int64)
@@ -280,7 +299,7 @@ class SoftEngine(Engine):
     def _build(self):
         while True:
             m = k.build_pairs(self.pos, self.ncell, self.cell_size, self.origin, self.periodic,
-                              lay.size_x(self.geom), 2 * self.grains.radius + self.params[k.S_SKIN],
+                              lay.size_x(self.geom), 2 * self.params[k.S_RADIUS] + self.params[k.S_SKIN],
                               self._head, self._nxt, self._gcell, self._pair_i, self._pair_j)
             if m >= 0:
                 break
@@ -306,8 +325,14 @@ class SoftEngine(Engine):
 
     @property
     def tangential_stiffness(self) -> float:
-        """k_t [kg/s] of the tangential force -k_t v_t (Eq. 3)."""
-        return float(self.params[k.S_KT])
+        """k_t [kg/s] of the tangential force -k_t v_t (Eq. 3) between grains of species 0
+        (and against the walls); :attr:`tangential_stiffnesses` gives every pair's."""
+        return self._kt[0][0]
+
+    @property
+    def tangential_stiffnesses(self) -> np.ndarray:
+        """(n_species, n_species) k_t [kg/s] of each pair of species."""
+        return np.array(self._kt)
 
     @property
     def contact_duration(self) -> float:
@@ -328,9 +353,10 @@ class SoftEngine(Engine):
     def sticking_restitution(self) -> tuple[float, float]:
         """Largest tangential restitution beta0 of (pair, wall) contacts: the hard model's mapping."""
         kt = self.tangential_stiffness
-        g = self.grains
-        return (sticking_tangential_restitution(kt, self.pair_contact.effective_mass,
-                                                self.contact_duration, g.restitution),
+        g = mixture_of(self.grains).species[0]
+        pair = self.pair_contacts[0][0]
+        return (sticking_tangential_restitution(kt, pair.effective_mass, pair.contact_duration,
+                                                g.restitution),
                 sticking_tangential_restitution(kt, g.mass, self.wall_contact_duration,
                                                 g.effective_wall_restitution))
 
@@ -367,7 +393,7 @@ class SoftEngine(Engine):
                 status, s = k.advance(self.time, h, s, end, self.pos, self.vel, self.omega,
                                       self.acc, self.alpha, self._acc_new, self._alpha_new,
                                       self._pos_old, self._vpred, self._wpred, self._pos_build,
-                                      self.geom, self.params, self.ncell, self.cell_size,
+                                      self.geom, self.params, self.props, self.ncell, self.cell_size,
                                       self.origin, self.periodic, self._head, self._nxt,
                                       self._gcell, self._pair_i, self._pair_j, self._n_pairs,
                                       self.counters, self._buf_acc, self._buf_alpha)

@@ -16,14 +16,18 @@ Integration scheme (per step of length h)::
 The predictor is second-order accurate, so the damping and the tangential force see the
 velocity at t+h up to O(h^2) and the scheme keeps the global O(h^2) error of velocity Verlet.
 
-Neighbours: a Verlet list of pairs closer than ``2R + skin``, built from cell lists (cells at
-least ``2R + skin`` wide, covering the largest extent of the container, O(N) per build) and
+Neighbours: a Verlet list of pairs closer than ``2R + skin`` (R the largest radius), built from
+cell lists (cells at least ``2R + skin`` wide, covering the largest extent of the container, O(N) per build) and
 rebuilt whenever a grain has moved more than ``skin / 2`` since the last build, so that no
 pair can reach contact unlisted. ``skin = 0`` rebuilds at every step (plain cell lists).
 
-Kernels take arrays and scalars only and write into preallocated outputs.
+Kernels take arrays and scalars only and write into preallocated outputs. Grains carry their
+own radius, mass, moment of inertia and species (:data:`GrainProps`); the contact laws of
+each species against the walls and of each pair of species are rows of the float parameter
+array.
 """
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import prange
@@ -35,13 +39,33 @@ from ... import surfaces as sf
 from ..._jit import jit, jit_inline, jit_parallel
 from .. import cells
 
-# indices of the float parameter array
-(S_KN, S_GAMMA, S_KN_WALL, S_GAMMA_WALL, S_KT, S_MU, S_RADIUS, S_MASS, S_INERTIA, S_SKIN,
- S_SIZE) = range(11)
+#: Each grain's radius [m], mass [kg], moment of inertia [kg m^2] (float arrays) and species (int).
+GrainProps = namedtuple("GrainProps", "radius mass inertia species")
+
+# the float parameter array: a header (one stiffness for every contact, the Verlet skin, the
+# largest radius, whether any contact has friction, the number of species), then a row of
+# SW_SIZE numbers for each species against the walls, then a row of SPP_SIZE numbers for each
+# ordered pair of species
+S_KN, S_SKIN, S_RADIUS, S_ROT, S_SPECIES, S_HEAD = range(6)
+SW_GAMMA, SW_MU, SW_KT, SW_SIZE = range(4)
+SPP_GAMMA, SPP_MU, SPP_KT, SPP_SIZE = range(4)
 # indices of the counters array
 (SC_STEPS, SC_PAIR, SC_WALL, SC_EDGE, SC_PISTON, SC_REBUILDS, SC_SIZE) = range(7)
 # exit status of advance()
 STATUS_OK, STATUS_OVERFLOW = 0, 1
+
+
+@jit_inline
+def wall_row(params, s):
+    """Index in ``params`` of species s's row (walls)."""
+    return S_HEAD + s * SW_SIZE
+
+
+@jit_inline
+def pair_row(params, a, b):
+    """Index in ``params`` of the row of the ordered species pair (a, b)."""
+    ns = int(params[S_SPECIES])
+    return S_HEAD + ns * SW_SIZE + (a * ns + b) * SPP_SIZE
 
 
 # -- cells and the Verlet list -------------------------------------------------------------------
@@ -173,7 +197,7 @@ def _wall_force(nx, ny, nz, overlap, ux, uy, uz, wx, wy, wz, kn, gam, kt, mu, ra
 
 
 @jit_inline
-def _wall_force_on(i, pistons, pos, pos_old, vel, omega, geom, params, count):
+def _wall_force_on(i, pistons, pos, pos_old, vel, omega, geom, params, props, count):
     """Force and torque [N, N m] of the side walls, the slabs (faces, edges and corners) and
     the pistons on grain i, and the contacts that began this step (walls, edges, pistons).
 
@@ -182,9 +206,10 @@ def _wall_force_on(i, pistons, pos, pos_old, vel, omega, geom, params, count):
     normals are those of :func:`edmd.surfaces.surface_distance`; a slab contact whose normal
     has more than one non-zero component is an edge (or corner) contact.
     """
-    radius = params[S_RADIUS]
-    kn, gam = params[S_KN_WALL], params[S_GAMMA_WALL]
-    kt, mu = params[S_KT], params[S_MU]
+    radius = props.radius[i]
+    r = wall_row(params, props.species[i])
+    kn, gam = params[S_KN], params[r + SW_GAMMA]
+    kt, mu = params[r + SW_KT], params[r + SW_MU]
     rot = mu > 0.0
     lx, ly = lay.size_x(geom), lay.size_y(geom)
     n_slabs = lay.n_slabs(geom)
@@ -236,22 +261,23 @@ def _wall_force_on(i, pistons, pos, pos_old, vel, omega, geom, params, count):
 
 
 @jit_inline
-def _pair_force(i, j, pos, vel, omega, params, box, periodic):
-    """(touching, force on i [N] (minus that on j), torque on each [N m]) of the pair (i, j);
-    zeros when they are apart."""
-    kn, gam = params[S_KN], params[S_GAMMA]
-    kt, mu = params[S_KT], params[S_MU]
-    radius = params[S_RADIUS]
-    sigma = 2.0 * radius
+def _pair_force(i, j, pos, vel, omega, params, props, box, periodic):
+    """(touching, force on i [N] (minus that on j), torques on i and on j [N m]) of the pair
+    (i, j); zeros when they are apart."""
+    r = pair_row(params, props.species[i], props.species[j])
+    kn, gam = params[S_KN], params[r + SPP_GAMMA]
+    kt, mu = params[r + SPP_KT], params[r + SPP_MU]
+    ri, rj = props.radius[i], props.radius[j]
+    sigma = ri + rj
     dx = _min_image(pos[j, 0] - pos[i, 0], box, periodic)
     dy = _min_image(pos[j, 1] - pos[i, 1], box, periodic)
     dz = _min_image(pos[j, 2] - pos[i, 2], box, periodic)
     r2 = dx * dx + dy * dy + dz * dz
     if r2 >= sigma * sigma:
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    r = math.sqrt(r2)
-    nx, ny, nz = dx / r, dy / r, dz / r              # from i to j
-    delta = sigma - r
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    d = math.sqrt(r2)
+    nx, ny, nz = dx / d, dy / d, dz / d              # from i to j
+    delta = sigma - d
     rvx = vel[i, 0] - vel[j, 0]
     rvy = vel[i, 1] - vel[j, 1]
     rvz = vel[i, 2] - vel[j, 2]
@@ -259,36 +285,38 @@ def _pair_force(i, j, pos, vel, omega, params, box, periodic):
     fn = kn * delta + gam * vn
     fx, fy, fz = -fn * nx, -fn * ny, -fn * nz         # force on i
     qx = qy = qz = 0.0
+    ux = uy = uz = 0.0
     if mu > 0.0:
-        wx = omega[i, 0] + omega[j, 0]
-        wy = omega[i, 1] + omega[j, 1]
-        wz = omega[i, 2] + omega[j, 2]
-        gx = rvx + radius * (wy * nz - wz * ny)
-        gy = rvy + radius * (wz * nx - wx * nz)
-        gz = rvz + radius * (wx * ny - wy * nx)
+        # contact points' relative velocity v_i - v_j + (R_i w_i + R_j w_j) x n
+        c = rj / ri
+        wx = omega[i, 0] + c * omega[j, 0]
+        wy = omega[i, 1] + c * omega[j, 1]
+        wz = omega[i, 2] + c * omega[j, 2]
+        gx = rvx + ri * (wy * nz - wz * ny)
+        gy = rvy + ri * (wz * nx - wx * nz)
+        gz = rvz + ri * (wx * ny - wy * nx)
         tx, ty, tz = _tangential(gx, gy, gz, nx, ny, nz, fn, kt, mu)
         fx += tx
         fy += ty
         fz += tz
-        qx = radius * (ny * tz - nz * ty)             # both grains get the torque R n x F_t(on i)
-        qy = radius * (nz * tx - nx * tz)
-        qz = radius * (nx * ty - ny * tx)
-    return True, fx, fy, fz, qx, qy, qz
+        cx, cy, cz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+        qx, qy, qz = ri * cx, ri * cy, ri * cz        # torques R n x F_t(on i), same sense on j
+        ux, uy, uz = rj * cx, rj * cy, rj * cz
+    return True, fx, fy, fz, qx, qy, qz, ux, uy, uz
 
 
 @jit_parallel
-def _pair_forces(pos, pos_old, vel, omega, params, geom, periodic, pair_i, pair_j, n_pairs,
-                 count, buf_acc, buf_alpha):
+def _pair_forces(pos, pos_old, vel, omega, params, props, geom, periodic, pair_i, pair_j,
+                 n_pairs, count, buf_acc, buf_alpha):
     """The pair contacts' accelerations, the pair list cut into ``buf_acc.shape[0]`` equal
     chunks, one per thread, each summed into its own buffer (``buf_acc``, ``buf_alpha``:
     (chunks, n, 3)); with ``count``, the number of contacts begun since ``pos_old``."""
     n = pos.shape[0]
-    m, inertia = params[S_MASS], params[S_INERTIA]
-    rot = params[S_MU] > 0.0
+    mass, inertia, radius = props.mass, props.inertia, props.radius
+    rot = params[S_ROT] > 0.0
     box = lay.size_x(geom)
     n_chunks = buf_acc.shape[0]
     pair_counts = np.zeros(n_chunks, np.int64)
-    s2 = 4.0 * params[S_RADIUS] * params[S_RADIUS]
     for c in prange(n_chunks):
         ba, bw = buf_acc[c], buf_alpha[c]
         for i in range(n):
@@ -297,29 +325,31 @@ def _pair_forces(pos, pos_old, vel, omega, params, geom, periodic, pair_i, pair_
                 bw[i, d] = 0.0
         for p in range(c * n_pairs // n_chunks, (c + 1) * n_pairs // n_chunks):
             i, j = pair_i[p], pair_j[p]
-            touching, fx, fy, fz, qx, qy, qz = _pair_force(i, j, pos, vel, omega, params, box,
-                                                           periodic)
+            touching, fx, fy, fz, qx, qy, qz, ux, uy, uz = _pair_force(
+                i, j, pos, vel, omega, params, props, box, periodic)
             if not touching:
                 continue
             if rot:
-                ax, ay, az = qx / inertia, qy / inertia, qz / inertia
-                bw[i, 0] += ax
-                bw[i, 1] += ay
-                bw[i, 2] += az
-                bw[j, 0] += ax
-                bw[j, 1] += ay
-                bw[j, 2] += az
-            ba[i, 0] += fx / m
-            ba[i, 1] += fy / m
-            ba[i, 2] += fz / m
-            ba[j, 0] -= fx / m
-            ba[j, 1] -= fy / m
-            ba[j, 2] -= fz / m
+                ii, ij = inertia[i], inertia[j]
+                bw[i, 0] += qx / ii
+                bw[i, 1] += qy / ii
+                bw[i, 2] += qz / ii
+                bw[j, 0] += ux / ij
+                bw[j, 1] += uy / ij
+                bw[j, 2] += uz / ij
+            mi, mj = mass[i], mass[j]
+            ba[i, 0] += fx / mi
+            ba[i, 1] += fy / mi
+            ba[i, 2] += fz / mi
+            ba[j, 0] -= fx / mj
+            ba[j, 1] -= fy / mj
+            ba[j, 2] -= fz / mj
             if count:
                 ox = _min_image(pos_old[j, 0] - pos_old[i, 0], box, periodic)
                 oy = _min_image(pos_old[j, 1] - pos_old[i, 1], box, periodic)
                 oz = _min_image(pos_old[j, 2] - pos_old[i, 2], box, periodic)
-                if ox * ox + oy * oy + oz * oz >= s2:
+                sigma = radius[i] + radius[j]
+                if ox * ox + oy * oy + oz * oz >= sigma * sigma:
                     pair_counts[c] += 1
     return pair_counts.sum()
 
@@ -340,12 +370,12 @@ def _surroundings(t, t_old, geom):
 
 @jit_inline
 def _grain_acceleration(i, pistons, gx, gy, gz, pos, pos_old, vel, omega, acc, alpha, geom,
-                        params, count, buf_acc, buf_alpha):
+                        params, props, count, buf_acc, buf_alpha):
     """Grain i's acceleration and angular acceleration into ``acc[i]``, ``alpha[i]``: its pair
     buffers added in chunk order, then the walls' forces and the field; returns the wall,
     edge and piston contacts begun this step."""
-    m, inertia = params[S_MASS], params[S_INERTIA]
-    rot = params[S_MU] > 0.0
+    m, inertia = props.mass[i], props.inertia[i]
+    rot = params[S_ROT] > 0.0
     for d in range(3):
         a = 0.0
         w = 0.0
@@ -357,7 +387,7 @@ def _grain_acceleration(i, pistons, gx, gy, gz, pos, pos_old, vel, omega, acc, a
     nw = ne = npi = 0
     if not lay.is_box(geom):
         fx, fy, fz, qx, qy, qz, nw, ne, npi = _wall_force_on(i, pistons, pos, pos_old, vel,
-                                                             omega, geom, params, count)
+                                                             omega, geom, params, props, count)
         acc[i, 0] += fx / m
         acc[i, 1] += fy / m
         acc[i, 2] += fz / m
@@ -373,8 +403,8 @@ def _grain_acceleration(i, pistons, gx, gy, gz, pos, pos_old, vel, omega, acc, a
 
 
 @jit_parallel
-def forces(t, t_old, pos, pos_old, vel, omega, acc, alpha, geom, params, periodic, pair_i,
-           pair_j, n_pairs, counters, count, buf_acc, buf_alpha):
+def forces(t, t_old, pos, pos_old, vel, omega, acc, alpha, geom, params, props, periodic,
+           pair_i, pair_j, n_pairs, counters, count, buf_acc, buf_alpha):
     """Accelerations ``acc`` and angular accelerations ``alpha`` at time t [s].
 
     ``vel``, ``omega`` are the (predicted) velocities at t. With ``count``, contacts that have
@@ -382,13 +412,13 @@ def forces(t, t_old, pos, pos_old, vel, omega, acc, alpha, geom, params, periodi
     same number, and the result depends on the number of chunks of the pair list only (one
     chunk: the serial sums, to the last bit).
     """
-    counters[SC_PAIR] += _pair_forces(pos, pos_old, vel, omega, params, geom, periodic, pair_i,
-                                      pair_j, n_pairs, count, buf_acc, buf_alpha)
+    counters[SC_PAIR] += _pair_forces(pos, pos_old, vel, omega, params, props, geom, periodic,
+                                      pair_i, pair_j, n_pairs, count, buf_acc, buf_alpha)
     pistons, gx, gy, gz = _surroundings(t, t_old, geom)
     walls = edges = piston_contacts = 0
     for i in prange(pos.shape[0]):
         nw, ne, npi = _grain_acceleration(i, pistons, gx, gy, gz, pos, pos_old, vel, omega, acc,
-                                          alpha, geom, params, count, buf_acc, buf_alpha)
+                                          alpha, geom, params, props, count, buf_acc, buf_alpha)
         walls += nw
         edges += ne
         piston_contacts += npi
@@ -425,8 +455,8 @@ def _drift(i, h, pos, vel, omega, acc, alpha, pos_old, vpred, wpred, pos_build, 
 
 @jit_parallel
 def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, alpha_new,
-            pos_old, vpred, wpred, pos_build, geom, params, ncell, cell_size, origin, periodic,
-            head, nxt, gcell, pair_i, pair_j, n_pairs, counters, buf_acc, buf_alpha):
+            pos_old, vpred, wpred, pos_build, geom, params, props, ncell, cell_size, origin,
+            periodic, head, nxt, gcell, pair_i, pair_j, n_pairs, counters, buf_acc, buf_alpha):
     """Velocity-Verlet steps s_begin..s_end-1 of length h [s]; step s ends at t_start + (s+1) h.
 
     ``n_pairs[0]`` is the current length of the Verlet list (-1: rebuild at the next step).
@@ -442,7 +472,7 @@ def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, al
     skin = params[S_SKIN]
     reach = 2.0 * radius + skin
     lim2 = 0.25 * skin * skin
-    rot = params[S_MU] > 0.0
+    rot = params[S_ROT] > 0.0
     box = lay.size_x(geom)
     moved = 0                         # grains beyond half the skin since the last build
     for i in prange(n):
@@ -466,15 +496,16 @@ def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, al
             for i in range(n):
                 for d in range(3):
                     pos_build[i, d] = pos[i, d]
-        counters[SC_PAIR] += _pair_forces(pos, pos_old, vpred, wpred, params, geom, periodic,
-                                          pair_i, pair_j, n_pairs[0], True, buf_acc, buf_alpha)
+        counters[SC_PAIR] += _pair_forces(pos, pos_old, vpred, wpred, params, props, geom,
+                                          periodic, pair_i, pair_j, n_pairs[0], True, buf_acc,
+                                          buf_alpha)
         pistons, gx, gy, gz = _surroundings(t, t_old, geom)
         drift = s + 1 < s_end
         moved = walls = edges = piston_contacts = 0
         for i in prange(n):
             nw, ne, npi = _grain_acceleration(i, pistons, gx, gy, gz, pos, pos_old, vpred, wpred,
-                                              acc_new, alpha_new, geom, params, True, buf_acc,
-                                              buf_alpha)
+                                              acc_new, alpha_new, geom, params, props, True,
+                                              buf_acc, buf_alpha)
             walls += nw
             edges += ne
             piston_contacts += npi

@@ -139,3 +139,88 @@ def test_collide_piston_lets_a_carried_grain_leave_at_v_min():
 def test_tc_rule():
     assert ph.restitution_with_tc(0.8, 1.0, 0.99999, -math.inf, 1e-4) == (1.0, True)
     assert ph.restitution_with_tc(0.8, 1.0, 0.5, 0.9, 1e-4) == (0.8, False)
+
+
+# -- unequal spheres (mixtures) ----------------------------------------------------------------
+masses = st.floats(0.05, 20.0)
+radii = st.floats(0.2e-3, 2e-3)
+
+
+def _collide_unequal(v1, v2, w1, w2, n, eps, mu, beta0, m1, m2, r1, r2):
+    vel = np.array([v1, v2], float)
+    omega = np.array([w1, w2], float)
+    done = ph.collide_pair(vel, omega, 0, 1, *n, eps, mu, beta0, r1, r2, m2 / (m1 + m2),
+                           m1 / (m1 + m2))
+    return done, vel, omega
+
+
+@settings(max_examples=300, deadline=None)
+@given(vec, vec, vec, vec, vec, st.floats(0.05, 1.0), st.floats(0.0, 2.0), st.floats(-1, 1),
+       masses, masses, radii, radii)
+def test_unequal_collision_conserves_momentum_and_angular_momentum_about_the_contact(
+        v1, v2, w1, w2, nraw, eps, mu, beta0, m1, m2, r1, r2):
+    """Momentum, and each sphere's angular momentum about the contact point (the impulse acts
+    there), to round-off; the normal relative velocity -eps times its value; the energy lost
+    is (1 - e^2) m_ab g_n^2 / 2 plus Walton's tangential loss (1 - beta^2) m_ab q/(1+q) g_t^2 / 2
+    with the reduced mass m_ab = m1 m2 / (m1 + m2); |P_t| <= mu |P_n|."""
+    n = _unit(nraw)
+    w1, w2 = np.multiply(w1, 1e3), np.multiply(w2, 1e3)
+    v = np.array([v1, v2], float)
+    w = np.array([w1, w2], float)
+    done, vel, omega = _collide_unequal(v1, v2, w1, w2, n, eps, mu, beta0, m1, m2, r1, r2)
+    g_n = (v[0] - v[1]) @ n
+    assume(abs(g_n) > 1e-9)
+    if g_n <= 0:
+        assert not done
+        return
+    assert done
+    m = np.array([m1, m2])
+    inertia = INERTIA_FACTOR * m * np.array([r1, r2]) ** 2
+    np.testing.assert_allclose((m[:, None] * vel).sum(axis=0), (m[:, None] * v).sum(axis=0),
+                               atol=1e-12 * m.sum())
+    contact = r1 * n                      # sphere 0 at the origin, sphere 1 at (r1 + r2) n
+    centres = np.array([np.zeros(3), (r1 + r2) * n])
+    for k in range(2):
+        before = m[k] * np.cross(centres[k] - contact, v[k]) + inertia[k] * w[k]
+        after = m[k] * np.cross(centres[k] - contact, vel[k]) + inertia[k] * omega[k]
+        np.testing.assert_allclose(after, before, atol=1e-12 * m[k] * (1 + np.abs(before).max()))
+    assert (vel[0] - vel[1]) @ n == pytest.approx(-eps * g_n, rel=1e-10, abs=1e-12)
+    # the tangential velocity of the contact points: g_t' = -beta g_t
+    q = INERTIA_FACTOR
+
+    def contact_velocity(v_, w_):
+        g = v_[0] - v_[1] + np.cross(r1 * w_[0] + r2 * w_[1], n)
+        return g - (g @ n) * n
+    gt0, gt1 = contact_velocity(v, w), contact_velocity(vel, omega)
+    gt = np.linalg.norm(gt0)
+    m_ab = m1 * m2 / (m1 + m2)
+
+    def energy(v_, w_):
+        return 0.5 * np.sum(m * np.sum(v_**2, axis=1)) + 0.5 * np.sum(inertia * np.sum(w_**2, axis=1))
+    e0 = energy(v, w)
+    lost = e0 - energy(vel, omega)
+    normal_loss = 0.5 * (1 - eps**2) * m_ab * g_n**2
+    if mu == 0.0 or gt == 0.0:
+        np.testing.assert_allclose(gt1, gt0, atol=1e-12 * (1 + gt))
+        assert lost == pytest.approx(normal_loss, rel=1e-9, abs=1e-13 * e0)
+        return
+    beta = min(beta0, -1 + mu * (1 + eps) * (1 + 1 / q) * g_n / gt)
+    np.testing.assert_allclose(gt1, -beta * gt0, atol=1e-10 * (1 + gt))
+    tangential_loss = 0.5 * (1 - beta**2) * m_ab * q / (1 + q) * gt**2
+    assert lost == pytest.approx(normal_loss + tangential_loss, rel=1e-9, abs=1e-13 * e0)
+    p = m1 * (vel[0] - v[0])
+    p_n = p @ n
+    assert np.linalg.norm(p - p_n * n) <= mu * abs(p_n) * (1 + 1e-9) + 1e-13 * np.linalg.norm(p)
+
+
+def test_equal_masses_take_the_arithmetic_of_identical_grains():
+    """Shares of 1/2 and equal radii give the very bits of before (the fingerprints of
+    tests/data depend on it): m / (m + m) is exactly 1/2 and R_j / R_i exactly 1."""
+    m = edmd.Grains.paper(1).mass
+    assert m / (m + m) == 0.5
+    n = _unit((0.3, -0.4, 0.5))
+    a = _collide_unequal((1, 0.2, 0), (0, 0, 0.1), (10, 0, 0), (0, -30, 0), n, 0.85, 0.3, 0.35,
+                         m, m, R, R)
+    b = _collide((1, 0.2, 0), (0, 0, 0.1), (10, 0, 0), (0, -30, 0), n, 0.85, 0.3, 0.35)
+    np.testing.assert_array_equal(a[1], b[1])
+    np.testing.assert_array_equal(a[2], b[2])

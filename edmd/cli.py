@@ -12,6 +12,8 @@ Examples
     granular-demon run --grains 300 --periods 40 --seed 1 --checkpoint-every 5 --out run.h5
     granular-demon resume run.h5
     granular-demon info run.h5
+    granular-demon run --mixture 2000:0.5,250:1.0 --periods 40 --out mix.h5   # two species
+    granular-demon plot species mix.h5 --out species.png
 """
 from __future__ import annotations
 

@@ -129,6 +129,13 @@ def test_save_run_and_resume_rebuild_the_mixture(mixed, tmp_path):
     assert np.array_equal(resumed.species_transitions, straight.species_transitions)
 
 
+def test_a_soft_mixture_run_saves_as_soft(tmp_path):
+    sim = edmd.Simulation(edmd.SpaceGrainsCell(), MIX, seed=3, engine="soft")
+    sim.run(duration=1e-4).save(tmp_path / "soft.h5")
+    rf = read_run_file(tmp_path / "soft.h5")
+    assert rf.engine == "soft" and rf.grains == MIX and rf.run.species_fillings.shape == (1, 4, 2)
+
+
 def test_plain_fields_of_grains_and_mixtures():
     grains = edmd.Grains(n_grains=5)
     assert grains_from_fields(grains_fields(grains)) == grains

@@ -170,16 +170,16 @@ def _add_simulation_options(p, *, sweep=False) -> None:
                    help="cell: stop the pistons after this many periods (they rest at mean "
                         "positions)")
     g = p.add_argument_group("grains")
+    one = g.add_mutually_exclusive_group(required=True)
     if sweep:
-        g.add_argument("--grains", type=_int_list, required=True,
-                       help="numbers of grains to sweep, e.g. 300,600,900")
+        one.add_argument("--grains", type=_int_list, help="numbers of grains to sweep, e.g. 300,600,900")
     else:
-        one = g.add_mutually_exclusive_group(required=True)
         one.add_argument("--grains", type=_counting(1), help="number of grains")
-        one.add_argument("--mixture", type=_mixture, metavar="COUNT:RADIUS[:DENSITY],...",
-                         help="grains of several species instead: the count, radius [mm] and "
-                              "optionally density [kg/m^3] of each, e.g. 2000:0.5,250:1.0; the "
-                              "other grain options apply to every species")
+    one.add_argument("--mixture", type=_mixture, metavar="COUNT:RADIUS[:DENSITY],...",
+                     help="grains of several species instead: the count, radius [mm] and "
+                          "optionally density [kg/m^3] of each, e.g. 2000:0.5,250:1.0; the "
+                          "other grain options apply to every species"
+                          + ("; a sweep of a mixture varies other options (--vary)" if sweep else ""))
     g.add_argument("--radius", type=float, default=None, help="grain radius [mm] (0.5)")
     paper = ", ".join(f"{k} {v:g}" for k, v in PAPER_GRAINS.items())
     g.add_argument("--restitution", type=float, default=None,
@@ -190,10 +190,9 @@ def _add_simulation_options(p, *, sweep=False) -> None:
                    help="Coulomb friction mu (default: edmd.Grains.paper's)")
     g.add_argument("--tangential-restitution", type=float, default=None,
                    help=f"Walton's beta0 of rough grains (default: edmd.Grains.paper's; {paper})")
-    g.add_argument("--fillings", type=_int_list if sweep else _fillings, default=None,
-                   help="grains per compartment at the start, e.g. 100,50,50,100"
-                        + ("" if sweep else "; with --mixture one list per species separated "
-                           "by '/', e.g. 30,10,10,10/8,1,1,0"))
+    g.add_argument("--fillings", type=_fillings, default=None,
+                   help="grains per compartment at the start, e.g. 100,50,50,100; with --mixture "
+                        "one list per species separated by '/', e.g. 30,10,10,10/8,1,1,0")
     g = p.add_argument_group("run")
     g.add_argument("--periods", type=_counting(1), required=True, help="number of drive periods")
     g.add_argument("--engine", choices=("event", "soft"), default="event",
@@ -422,13 +421,18 @@ def _vary(items) -> dict:
 def cmd_sweep(a) -> int:
     from .sweep import process_pool, sweep
     params = _parameters(a)
-    vary = {"n_grains": a.grains, **_vary(a.vary)}
-    from .simulation import split_parameters
+    vary = {**({} if a.grains is None else {"n_grains": a.grains}), **_vary(a.vary)}
+    if not vary:
+        raise UserError("a sweep of --mixture varies other options: give --vary NAME=v1,v2,... "
+                        "(e.g. --vary restitution=0.8,0.9)")
+    if a.mixture is not None and "radius" in vary:
+        raise UserError("--vary radius is not an option with --mixture: each species gives its "
+                        f"radius there, {MIXTURE_FORM}")
     with _in_paper_units(a):   # every run's parameters checked before the sweep starts
         options = {key: (name, factor) for name, (key, factor) in VARIABLE.items()}
         for combo in itertools.product(*vary.values()):
             try:
-                container, grains, *_ = split_parameters({**params, **dict(zip(vary, combo))})
+                container, grains, *_ = split({**params, **dict(zip(vary, combo))})
                 container.check_grains(grains)
             except ValueError as exc:
                 if not set(vary) - {"n_grains"}:

@@ -233,6 +233,23 @@ def test_cli_run_info_xyz_plot_animate(tmp_path):
         assert im.n_frames == 3
 
 
+def test_cli_sweep_of_a_mixture(tmp_path):
+    out = tmp_path / "sweep"
+    code, text, err = _cli("sweep", "--mixture", "30:0.5,8:1", "--vary", "restitution=0.8,0.9",
+                           "--periods", "2", "--workers", "1", "--out-dir", out, "--quiet")
+    assert code == 0, err
+    files = sorted(out.glob("*.h5"))
+    assert [f.name for f in files] == ["restitution=0.8_seed=1.h5", "restitution=0.9_seed=1.h5"]
+    grains = read_run_file(files[1]).grains
+    assert grains.counts == (30, 8) and [g.restitution for g in grains.species] == [0.9, 0.9]
+    assert [g.radius for g in grains.species] == [0.5e-3, 1e-3]
+    for args, match in ((["--periods", "2"], "a sweep of --mixture varies other options"),
+                        (["--vary", "radius=0.4,0.5", "--periods", "2"],
+                         "--vary radius is not an option with --mixture")):
+        code, _, err = _cli("sweep", "--mixture", "30:0.5,8:1", *args, "--out-dir", out, "--quiet")
+        assert code == 2 and match in err and err.count("\n") == 1, err
+
+
 def test_pictures_colour_by_species_and_draw_each_radius(mixed, tmp_path):
     rf = read_run_file(mixed[0])
     pos, label = plot.frame(rf)

@@ -253,7 +253,7 @@ def _parameters(a) -> dict:
     return params
 
 
-def split(params: dict):
+def _split(params: dict):
     """Container, grains, engine, engine options and fillings of the command line's SI
     parameters (:func:`edmd.simulation.split_parameters`), with ``species``: a tuple of the
     fields (``n_grains``, ``radius``, ``density``) that set each species of an
@@ -351,7 +351,7 @@ def cmd_run(a) -> int:
     if a.grains is not None:
         params["n_grains"] = a.grains
     with _in_paper_units(a):
-        container, grains, engine, engine_options, fillings = split(params)
+        container, grains, engine, engine_options, fillings = _split(params)
         sim = Simulation(container, grains, seed=a.seed, engine=engine, fillings=fillings,
                          engine_options=engine_options)
     if a.seed is None:
@@ -432,7 +432,7 @@ def cmd_sweep(a) -> int:
         options = {key: (name, factor) for name, (key, factor) in VARIABLE.items()}
         for combo in itertools.product(*vary.values()):
             try:
-                container, grains, *_ = split({**params, **dict(zip(vary, combo))})
+                container, grains, *_ = _split({**params, **dict(zip(vary, combo))})
                 container.check_grains(grains)
             except ValueError as exc:
                 if not set(vary) - {"n_grains"}:

@@ -440,6 +440,10 @@ def _datasets_of(rf: RunFile) -> dict:
     if isinstance(rf.grains, Mixture):
         out["run/species_fillings"] = np.asarray(r.species_fillings, np.int64)
         out["run/species_transitions"] = np.asarray(r.species_transitions, np.int64)
+        if r.n_species != rf.grains.n_species:
+            raise ParameterError(f"run.species_fillings has {r.n_species} species and the grains "
+                                 f"{rf.grains.n_species}: a run of a mixture must give the fillings "
+                                 "and transitions of each species", fields=("species_fillings",))
     if rf.checkpoint is not None:
         out["checkpoint/counters"] = np.asarray(rf.checkpoint.counters, np.int64)
         for key, value in rf.checkpoint.state.items():

@@ -181,10 +181,10 @@ def _cli(*args):
 
 
 def test_cli_mixture_parses_into_a_mixture():
-    from edmd.cli import _parameters, build_parser, split
+    from edmd.cli import _parameters, _split, build_parser
     a = build_parser().parse_args(["run", "--mixture", "40:0.5,10:1:3000", "--restitution", "0.9",
                                    "--periods", "1", "--out", "x.h5"])
-    _, grains, *_ = split(_parameters(a))
+    _, grains, *_ = _split(_parameters(a))
     assert grains == edmd.Mixture([edmd.Grains.paper(40, restitution=0.9),
                                    edmd.Grains.paper(10, radius=1e-3, density=3000.0,
                                                      restitution=0.9)])
@@ -308,3 +308,9 @@ def test_a_hand_built_mixture_file(tmp_path):
     assert back.grains == MIX and back.initial_fillings == rf.initial_fillings
     assert np.array_equal(back.run.species_fillings, sf)
     assert np.array_equal(back.run.species_transitions, st)
+    totals_only = edmd.Run(fillings=run.fillings, transitions=run.transitions, times=run.times,
+                           stats={}, kinetic_energy=run.kinetic_energy)
+    rf.run = totals_only
+    with pytest.raises(ValueError, match="fillings and transitions of each species"):
+        write_run_file(tmp_path / "totals.h5", rf)
+    assert not (tmp_path / "totals.h5").exists()

@@ -51,6 +51,12 @@ def split_parameters(parameters):
     return container, grains, engine, engine_options, fillings
 
 
+def _plain(fillings):
+    """Fillings as plain ints: a tuple (K,), or a tuple of tuples (K, n_species) for a mixture."""
+    a = np.asarray(fillings)
+    return tuple(int(x) for x in a) if a.ndim == 1 else tuple(tuple(int(x) for x in row) for row in a)
+
+
 def _check_inside(container, grains, positions, time) -> None:
     """Raise ParameterError unless every grain is at least its radius from every wall at ``time``."""
     g = container.kernel_array()
@@ -118,7 +124,7 @@ class Simulation:
         if not isinstance(container, PeriodicBox):
             _check_inside(container, grains, np.asarray(positions, dtype=float), time)
         self.engine_options = dict(engine_options or {})
-        self.initial_fillings = None if fillings is None else tuple(int(x) for x in fillings)
+        self.initial_fillings = None if fillings is None else _plain(fillings)
         prepare(cls)   # compile time (first use) stays out of the run's rates
         self.engine = cls(container, grains, positions, velocities, angular_velocities,
                           time=time, **self.engine_options)

@@ -35,23 +35,33 @@ def split_parameters(parameters):
     engine = params.pop("engine", "event")
     engine_options = params.pop("engine_options", None)
     fillings = params.pop("fillings", None)
+    built = params.pop("grains", None)                        # a Grains or Mixture built beforehand
     c_names = {f.name for f in dataclasses.fields(ccls)}
     g_names = {f.name for f in dataclasses.fields(Grains)}
     unknown = sorted(set(params) - c_names - g_names)
     if unknown:
         raise ParameterError(f"unknown parameter(s) {unknown}: allowed are {sorted(c_names | g_names)}"
-                             " and container, engine, engine_options, fillings")
-    if "n_grains" not in params:
+                             " and container, grains, engine, engine_options, fillings")
+    g_changes = {k: v for k, v in params.items() if k in g_names}
+    if built is not None and not isinstance(built, (Grains, Mixture)):
+        raise ParameterError(f"grains={built!r} must be an edmd.Grains or an edmd.Mixture")
+    if isinstance(built, Mixture) and g_changes:
+        raise ParameterError(f"{sorted(g_changes)} cannot change a Mixture (grains=): give each "
+                             "species' Grains instead", fields=("grains", *sorted(g_changes)))
+    if built is None and "n_grains" not in params:
         raise ParameterError("n_grains is missing: it must be given (an integer >= 1)")
     if "compartments" in params:
         params["compartments"] = tuple(params["compartments"])
     changes = {k: v for k, v in params.items() if k in c_names}
     container = dataclasses.replace(kind, **changes) if given else ccls(**changes)
-    grains = Grains(**{k: v for k, v in params.items() if k in g_names})
+    if built is None:
+        grains = Grains(**g_changes)
+    else:
+        grains = dataclasses.replace(built, **g_changes) if g_changes else built
     return container, grains, engine, engine_options, fillings
 
 
-def _plain(fillings):
+def plain_fillings(fillings):
     """Fillings as plain ints: a tuple (K,), or a tuple of tuples (K, n_species) for a mixture."""
     a = np.asarray(fillings)
     return tuple(int(x) for x in a) if a.ndim == 1 else tuple(tuple(int(x) for x in row) for row in a)
@@ -124,7 +134,7 @@ class Simulation:
         if not isinstance(container, PeriodicBox):
             _check_inside(container, grains, np.asarray(positions, dtype=float), time)
         self.engine_options = dict(engine_options or {})
-        self.initial_fillings = None if fillings is None else _plain(fillings)
+        self.initial_fillings = None if fillings is None else plain_fillings(fillings)
         prepare(cls)   # compile time (first use) stays out of the run's rates
         self.engine = cls(container, grains, positions, velocities, angular_velocities,
                           time=time, **self.engine_options)
@@ -136,7 +146,8 @@ class Simulation:
         Parameters
         ----------
         parameters : mapping
-            Fields of :class:`Grains` (``n_grains`` required) and of the container
+            Fields of :class:`Grains` (``n_grains`` required, unless ``grains`` gives a
+            :class:`Grains` or :class:`Mixture` built beforehand) and of the container
             (:class:`SpaceGrainsCell`; :class:`ShakenBox` with ``container="shaken-box"``;
             :class:`PeriodicBox` with ``container="box"``), plus
             ``engine`` (name), ``engine_options`` (dict) and ``fillings`` (K integers).

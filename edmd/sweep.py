@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from .files import RunFileError, read_run_file
-from .params import ParameterError
-from .simulation import Simulation, split_parameters
+from .params import Grains, Mixture, ParameterError
+from .simulation import Simulation, plain_fillings, split_parameters
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -169,7 +169,7 @@ def _matches(rf, task: SweepTask) -> bool:
     return (rf.container == container and rf.grains == grains and rf.engine == engine
             and rf.seed == task.seed and rf.n_periods == task.n_periods
             and rf.engine_options == dict(options or {})
-            and rf.initial_fillings == (None if fillings is None else tuple(fillings)))
+            and rf.initial_fillings == (None if fillings is None else plain_fillings(fillings)))
 
 
 def _existing(task: SweepTask):
@@ -207,6 +207,9 @@ def _file_name(values: dict, seed: int) -> str:
     def fmt(v):
         if isinstance(v, (tuple, list)):
             return "x".join(fmt(x) for x in v)
+        if isinstance(v, (Grains, Mixture)):       # counts and radii [mm] of each species
+            species = v.species if isinstance(v, Mixture) else (v,)
+            return "+".join(f"{g.n_grains}r{g.radius * 1e3:g}mm" for g in species)
         return f"{v:g}" if isinstance(v, float) else str(v)
     parts = [f"{k}={fmt(v)}" for k, v in values.items()] + [f"seed={seed}"]
     return re.sub(r"[^A-Za-z0-9=._+-]", "_", "_".join(parts)) + ".h5"
@@ -222,8 +225,9 @@ def sweep(base: dict, vary: dict, *, seeds=(1,), n_periods: int, out_dir, execut
     base : dict
         Fixed parameters (SI names of :meth:`Simulation.from_parameters`).
     vary : dict of str -> sequence
-        Swept parameters and their values, e.g. ``{"n_grains": [300, 600]}``; the tasks are
-        their Cartesian product times ``seeds``.
+        Swept parameters and their values, e.g. ``{"n_grains": [300, 600]}`` or ``{"grains":
+        [mixture_a, mixture_b]}`` (edmd.Mixture); the tasks are their Cartesian product times
+        ``seeds``.
     seeds : sequence of int
     n_periods : int
         Periods of each run.

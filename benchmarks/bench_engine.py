@@ -9,6 +9,8 @@
                                                  # another code, alternating with this one
     python benchmarks/bench_engine.py --versus ../old   # another checkout of this project
                                                  # (git worktree add ../old COMMIT), alternating
+    python benchmarks/bench_engine.py --mixture  # a size ratio 2 mixture against one species
+                                                 # at the same packing fraction (about 3 min)
 
 CPU seconds (``time.process_time``) are reported beside wall seconds: on a shared machine
 they are the fairer measure of the engine itself. The first call of each kernel (numba
@@ -326,6 +328,53 @@ def print_versus(source, rounds=6):
               f"({'the same trajectory' if same else 'DIFFERENT trajectories'})")
 
 
+def mixture_gas(n, phi, size_ratio):
+    """An elastic periodic gas of n grains at packing fraction phi: one species (R = 0.5 mm)
+    for ``size_ratio`` 1, else two species of equal density filling phi/2 each, the large one
+    ``size_ratio`` times the small's radius (0.5 mm); melted from a lattice start for about
+    five collisions per grain. Returns the simulation and a duration [s] of about 20
+    collisions per grain."""
+    r = 0.5e-3
+    if size_ratio == 1:
+        grains = edmd.Grains(n_grains=n, restitution=1.0, radius=r)
+    else:
+        n_large = round(n / (1 + size_ratio**3))
+        grains = edmd.Mixture([edmd.Grains(n_grains=n - n_large, restitution=1.0, radius=r),
+                               edmd.Grains(n_grains=n_large, restitution=1.0,
+                                           radius=size_ratio * r)])
+    mix = edmd.params.mixture_of(grains)
+    box = edmd.PeriodicBox(length=(mix.volume / phi) ** (1 / 3))
+    # a simple cubic lattice of the largest spacing: sites shuffled so the species mix
+    rng = np.random.default_rng(1)
+    pos = lattice_start(box, n, mix.largest_radius, rng)[rng.permutation(n)]
+    sim = edmd.Simulation(box, grains, positions=pos, seed=1)
+    run, _, _ = timed(sim, duration=1e-3)
+    rate = 2 * run.stats["collisions"] / (n * 1e-3)           # collisions per grain per second
+    timed(sim, duration=5 / rate)
+    return sim, 20 / rate
+
+
+def print_mixture_cost(n=4000, phi=0.1, rounds=4):
+    """Events and collisions per CPU second of a size ratio 2 mixture against one species at
+    the same packing fraction (periodic elastic gas), alternating ``rounds`` segments."""
+    sims = {ratio: mixture_gas(n, phi, ratio) for ratio in (1, 2)}
+    rates = {ratio: [] for ratio in sims}
+    for _ in range(rounds):
+        for ratio, (sim, duration) in sims.items():
+            run, _, cpu = timed(sim, duration=duration)
+            rates[ratio].append((run.stats["events"] / cpu, run.stats["collisions"] / cpu,
+                                 run.stats["events"] / run.stats["collisions"]))
+    print(f"\nperiodic elastic gas, N = {n}, packing fraction {phi}: one species (R = 0.5 mm) "
+          f"against a size ratio 2 mixture (0.5 and 1 mm, phi/2 each), {rounds} alternating "
+          "segments of ~20 collisions per grain, per CPU second (median):")
+    med = {ratio: np.median(np.array(v), axis=0) for ratio, v in rates.items()}
+    for ratio, label in ((1, "one species"), (2, "size ratio 2")):
+        e, c, epc = med[ratio]
+        print(f"  {label:>13}: events/s {e:.3g}, collisions/s {c:.3g}, events/collision {epc:.2f}")
+    print(f"  mixture / one species: events/s {med[2][0] / med[1][0]:.3f}, collisions/s "
+          f"{med[2][1] / med[1][1]:.3f}")
+
+
 def _grain_numbers(text):
     try:
         sizes = [int(v) for v in text.split(",")]
@@ -350,6 +399,9 @@ def main():
     ap.add_argument("--versus", metavar="CHECKOUT",
                     help="only the paper's cell against another checkout of this project (a "
                     "folder with edmd/, e.g. a git worktree of an older commit), alternating")
+    ap.add_argument("--mixture", action="store_true",
+                    help="only a size ratio 2 mixture against one species at the same packing "
+                    "fraction (periodic elastic gas, alternating)")
     ap.add_argument("--sizes", default="4000,16384,62500", type=_grain_numbers,
                     help="grain numbers for --against, comma-separated (default %(default)s)")
     ap.add_argument("--phi", type=float, default=0.1, help="packing fraction for --against")
@@ -368,6 +420,9 @@ def main():
         return
     if args.versus:
         print_versus(args.versus, args.rounds)
+        return
+    if args.mixture:
+        print_mixture_cost()
         return
     if args.flat or not (args.quick or args.paper or args.large):
         print_flatness()

@@ -61,6 +61,14 @@ def split_parameters(parameters):
     return container, grains, engine, engine_options, fillings
 
 
+def _set_counters(engine, counters) -> None:
+    """Give ``engine`` the cumulative ``counters`` of a saved state (those of a file written
+    before the species' collision counts leave them at 0)."""
+    counters = np.asarray(counters)
+    engine.counters[:] = 0
+    engine.counters[:len(counters)] = counters
+
+
 def plain_fillings(fillings):
     """Fillings as plain ints: a tuple (K,), or a tuple of tuples (K, n_species) for a mixture."""
     a = np.asarray(fillings)
@@ -182,7 +190,7 @@ class Simulation:
         except TypeError as exc:
             raise RunFileError(f"{path}: the checkpoint does not fit engine {c.engine!r}: "
                                f"{exc}") from None
-        sim.engine.counters[:] = c.counters
+        _set_counters(sim.engine, c.counters)
         return sim
 
     @classmethod
@@ -244,7 +252,7 @@ class Simulation:
             engine = type(self.engine)(self.container, self.grains, **state, **self.engine_options)
         except TypeError as exc:
             raise ParameterError(f"state does not fit engine {self.engine.name!r}: {exc}") from None
-        engine.counters[:] = counters
+        _set_counters(engine, counters)
         self.engine = engine
 
     # -- state -----------------------------------------------------------------------------------

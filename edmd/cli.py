@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import itertools
 import json
 import math
@@ -176,10 +177,11 @@ def _add_simulation_options(p, *, sweep=False) -> None:
     else:
         one.add_argument("--grains", type=_counting(1), help="number of grains")
     one.add_argument("--mixture", type=_mixture, metavar="COUNT:RADIUS[:DENSITY],...",
+                     action="append" if sweep else "store",
                      help="grains of several species instead: the count, radius [mm] and "
                           "optionally density [kg/m^3] of each, e.g. 2000:0.5,250:1.0; the "
                           "other grain options apply to every species"
-                          + ("; a sweep of a mixture varies other options (--vary)" if sweep else ""))
+                          + ("; given several times, the mixtures are swept" if sweep else ""))
     g.add_argument("--radius", type=float, default=None, help="grain radius [mm] (0.5)")
     paper = ", ".join(f"{k} {v:g}" for k, v in PAPER_GRAINS.items())
     g.add_argument("--restitution", type=float, default=None,
@@ -232,43 +234,48 @@ def _parameters(a) -> dict:
         from .geometry import SpaceGrainsCell
         f = a.frequency if a.frequency is not None else SpaceGrainsCell().frequency
         params["drive_stop"] = a.stop_drive_at / f
-    mixture = getattr(a, "mixture", None)
+    mixtures = _mixtures(a)
     if a.fillings is not None:
-        lists = a.fillings if mixture is not None or isinstance(a.fillings[0], list) else [a.fillings]
-        if len(lists) != (1 if mixture is None else len(mixture)) or \
-                len({len(x) for x in lists}) != 1:
+        n_species = {len(m) for m in mixtures} or {1}
+        lists = a.fillings if mixtures or isinstance(a.fillings[0], list) else [a.fillings]
+        if len(n_species) > 1 or len(lists) != n_species.pop() or len({len(x) for x in lists}) != 1:
             raise UserError(f"--fillings={'/'.join(','.join(map(str, x)) for x in lists)} must be "
                             + ("one list of grains per compartment, e.g. 100,50,50,100"
-                               if mixture is None else
-                               f"{len(mixture)} lists of grains per compartment, one per species "
-                               "of --mixture, separated by '/', e.g. 30,10,10,10/8,1,1,0"))
-        params["fillings"] = tuple(lists[0]) if mixture is None else tuple(zip(*lists))
-    if mixture is not None:
-        if a.radius is not None:
-            raise UserError("--radius is not an option with --mixture: give each species' "
-                            f"radius there, {MIXTURE_FORM}")
-        del params["radius"]
-        params["species"] = tuple({"n_grains": n, "radius": r * MM,
-                                   **({} if d is None else {"density": d})} for n, r, d in a.mixture)
+                               if not mixtures else
+                               "one list of grains per compartment for each species of "
+                               "--mixture, separated by '/', e.g. 30,10,10,10/8,1,1,0"))
+        params["fillings"] = tuple(lists[0]) if not mixtures else tuple(zip(*lists))
+    if mixtures and a.radius is not None:
+        raise UserError("--radius is not an option with --mixture: give each species' radius "
+                        f"there, {MIXTURE_FORM}")
     return params
 
 
-def _split(params: dict):
-    """Container, grains, engine, engine options and fillings of the command line's SI
-    parameters (:func:`edmd.simulation.split_parameters`), with ``species``: a tuple of the
-    fields (``n_grains``, ``radius``, ``density``) that set each species of an
-    :class:`edmd.Mixture` apart, the other grain fields applying to every species."""
-    import dataclasses
+def _mixtures(a) -> list:
+    """The species of each ``--mixture`` given (a run: at most one; a sweep: any number)."""
+    given = getattr(a, "mixture", None)
+    if given is None:
+        return []
+    return given if isinstance(given, list) else [given]
 
-    from .params import Mixture
-    from .simulation import split_parameters
-    params = dict(params)
-    species = params.pop("species", None)
-    if species is None:
-        return split_parameters(params)
-    container, common, *rest = split_parameters({**params, "n_grains": 1})
-    return (container, Mixture([dataclasses.replace(common, **fields) for fields in species]),
-            *rest)
+
+def _mixture_of(params: dict, species):
+    """The :class:`edmd.Mixture` of ``--mixture``'s species (count, radius [mm], density), the
+    other grain fields of the SI parameters ``params`` applying to every species."""
+    from .params import Grains, Mixture
+    g_names = {f.name for f in dataclasses.fields(Grains)}
+    common = Grains(**{k: v for k, v in params.items() if k in g_names and k != "radius"},
+                    n_grains=1)
+    return Mixture([dataclasses.replace(common, n_grains=n, radius=r * MM,
+                                        **({} if d is None else {"density": d}))
+                    for n, r, d in species])
+
+
+def _without_grain_fields(params: dict) -> dict:
+    """The parameters but the grain fields (a Mixture, grains=, holds them)."""
+    from .params import Grains
+    g_names = {f.name for f in dataclasses.fields(Grains)}
+    return {k: v for k, v in params.items() if k not in g_names}
 
 
 #: Cell and grain options given in mm: SI field name -> option.
@@ -279,16 +286,21 @@ _MM_OPTIONS = {"width": "width", "depth": "depth", "piston_distance": "piston-di
 
 
 @contextlib.contextmanager
-def _in_paper_units(a):
+def _in_paper_units(a, species=None):
     """Quote an out-of-range cell or grain value as the user typed it (mm; a layout) before
-    the SI text, naming an option the user gave among those the range involves."""
+    the SI text, naming an option the user gave among those the range involves (a mixture's:
+    ``--mixture``, or the one of ``species``)."""
     try:
         yield
     except ValueError as exc:
         fields = getattr(exc, "fields", ()) or (str(exc).split("=", 1)[0],)
-        mixture = getattr(a, "mixture", None)
-        if mixture is not None and set(fields) & {"n_grains", "radius", "density"}:
-            raise UserError(f"--mixture={_mixture_text(mixture)} is out of range ({exc})") from None
+        mixture = species if species is not None else getattr(a, "mixture", None)
+        if isinstance(mixture, list) and len(mixture) == 1:
+            mixture = mixture[0]
+        if mixture is not None and set(fields) & {"n_grains", "radius", "density", "grains"}:
+            named = (f"--mixture={_mixture_text(mixture)}" if isinstance(mixture, tuple) else
+                     "one of the --mixture")
+            raise UserError(f"{named} is out of range ({exc})") from None
         for field in fields:
             value = getattr(a, field, None)
             if value is None:
@@ -348,12 +360,12 @@ def cmd_run(a) -> int:
                   hint=f"resume it with 'granular-demon resume {a.out}'")
     a.interrupt_hint = f"resume with '{PROG} resume {out}'"
     params = _parameters(a)
-    if a.grains is not None:
-        params["n_grains"] = a.grains
     with _in_paper_units(a):
-        container, grains, engine, engine_options, fillings = _split(params)
-        sim = Simulation(container, grains, seed=a.seed, engine=engine, fillings=fillings,
-                         engine_options=engine_options)
+        if a.mixture is None:
+            params["n_grains"] = a.grains
+        else:
+            params = {**_without_grain_fields(params), "grains": _mixture_of(params, a.mixture)}
+        sim = Simulation.from_parameters(params, seed=a.seed)
     if a.seed is None:
         print(f"seed {sim.seed} (repeat this run with --seed {sim.seed})")
     run = sim.run(a.periods, out=out, checkpoint_every=a.checkpoint_every,
@@ -419,23 +431,39 @@ def _vary(items) -> dict:
 
 
 def cmd_sweep(a) -> int:
+    from .params import Grains
+    from .simulation import split_parameters
     from .sweep import process_pool, sweep
     params = _parameters(a)
-    vary = {**({} if a.grains is None else {"n_grains": a.grains}), **_vary(a.vary)}
-    if not vary:
-        raise UserError("a sweep of --mixture varies other options: give --vary NAME=v1,v2,... "
-                        "(e.g. --vary restitution=0.8,0.9)")
-    if a.mixture is not None and "radius" in vary:
-        raise UserError("--vary radius is not an option with --mixture: each species gives its "
-                        f"radius there, {MIXTURE_FORM}")
+    vary = _vary(a.vary)
+    if a.mixture is None:
+        vary = {"n_grains": a.grains, **vary}
+    else:     # the mixtures are swept (their file names give each species' count and radius)
+        fixed = {f.name for f in dataclasses.fields(Grains)} & set(vary)
+        if fixed:
+            name = next(o for o, (key, _) in VARIABLE.items() if key in fixed)
+            raise UserError(f"--vary {name} is not an option with --mixture: a sweep of mixtures "
+                            "varies the mixtures (--mixture given once for each) and the cell's "
+                            f"options; --{name} gives every species its value")
+        mixtures = []
+        for species in a.mixture:
+            with _in_paper_units(a, species):
+                mixtures.append(_mixture_of(params, species))
+        params, vary = _without_grain_fields(params), {"grains": mixtures, **vary}
     with _in_paper_units(a):   # every run's parameters checked before the sweep starts
         options = {key: (name, factor) for name, (key, factor) in VARIABLE.items()}
         for combo in itertools.product(*vary.values()):
+            values = dict(zip(vary, combo))
+            species = (a.mixture[vary["grains"].index(values["grains"])] if "grains" in values
+                       else None)
             try:
-                container, grains, *_ = _split({**params, **dict(zip(vary, combo))})
-                container.check_grains(grains)
+                with _in_paper_units(a, species):       # a mixture's range: --mixture's
+                    container, grains, *_ = split_parameters({**params, **values})
+                    container.check_grains(grains)
+            except UserError:
+                raise
             except ValueError as exc:
-                if not set(vary) - {"n_grains"}:
+                if not set(vary) - {"n_grains", "grains"}:
                     raise
                 run = ", ".join(f"{options[k][0]}={v / options[k][1]:g}" for k, v in zip(vary, combo)
                                 if k in options)

@@ -181,10 +181,10 @@ def _cli(*args):
 
 
 def test_cli_mixture_parses_into_a_mixture():
-    from edmd.cli import _parameters, _split, build_parser
+    from edmd.cli import _mixture_of, _parameters, build_parser
     a = build_parser().parse_args(["run", "--mixture", "40:0.5,10:1:3000", "--restitution", "0.9",
                                    "--periods", "1", "--out", "x.h5"])
-    _, grains, *_ = _split(_parameters(a))
+    grains = _mixture_of(_parameters(a), a.mixture)
     assert grains == edmd.Mixture([edmd.Grains.paper(40, restitution=0.9),
                                    edmd.Grains.paper(10, radius=1e-3, density=3000.0,
                                                      restitution=0.9)])
@@ -204,7 +204,7 @@ def test_cli_mixture_parses_into_a_mixture():
     ([], "one of the arguments --grains --mixture is required"),
     (["--mixture", "40:0.5,10:1", "--radius", "1"], "--radius is not an option with --mixture"),
     (["--mixture", "40:0.5,10:20"], "--mixture=40:0.5,10:20 is out of range"),
-    (["--mixture", "40:0.5,10:1", "--fillings", "10,10,10,10"], "2 lists of grains per compartment"),
+    (["--mixture", "40:0.5,10:1", "--fillings", "10,10,10,10"], "one list of grains per compartment for each species"),
     (["--grains", "40", "--fillings", "10,10,10,10/1,1,1,1"], "must be one list"),
 ])
 def test_cli_mixture_mistakes_are_one_line(tmp_path, args, match):
@@ -233,20 +233,24 @@ def test_cli_run_info_xyz_plot_animate(tmp_path):
         assert im.n_frames == 3
 
 
-def test_cli_sweep_of_a_mixture(tmp_path):
+def test_cli_sweep_of_mixtures(tmp_path):
     out = tmp_path / "sweep"
-    code, text, err = _cli("sweep", "--mixture", "30:0.5,8:1", "--vary", "restitution=0.8,0.9",
-                           "--periods", "2", "--workers", "1", "--out-dir", out, "--quiet")
+    code, text, err = _cli("sweep", "--mixture", "30:0.5,8:1", "--mixture", "20:0.5,4:1.2",
+                           "--restitution", "0.9", "--periods", "2", "--workers", "1",
+                           "--out-dir", out, "--quiet")
     assert code == 0, err
     files = sorted(out.glob("*.h5"))
-    assert [f.name for f in files] == ["restitution=0.8_seed=1.h5", "restitution=0.9_seed=1.h5"]
+    assert [f.name for f in files] == ["grains=20r0.5mm+4r1.2mm_seed=1.h5",
+                                       "grains=30r0.5mm+8r1mm_seed=1.h5"]
     grains = read_run_file(files[1]).grains
     assert grains.counts == (30, 8) and [g.restitution for g in grains.species] == [0.9, 0.9]
     assert [g.radius for g in grains.species] == [0.5e-3, 1e-3]
-    for args, match in ((["--periods", "2"], "a sweep of --mixture varies other options"),
-                        (["--vary", "radius=0.4,0.5", "--periods", "2"],
-                         "--vary radius is not an option with --mixture")):
-        code, _, err = _cli("sweep", "--mixture", "30:0.5,8:1", *args, "--out-dir", out, "--quiet")
+    for args, match in ((["--vary", "restitution=0.8,0.9"],
+                         "--vary restitution is not an option with --mixture"),
+                        (["--vary", "radius=0.4,0.5"], "--vary radius is not an option"),
+                        (["--mixture", "20:0.5,5:20"], "--mixture=20:0.5,5:20 is out of range")):
+        code, _, err = _cli("sweep", "--mixture", "30:0.5,8:1", *args, "--periods", "2",
+                            "--out-dir", tmp_path / "other", "--quiet")
         assert code == 2 and match in err and err.count("\n") == 1, err
 
 

@@ -2,11 +2,12 @@
 
 Flux functions and their statistics, flux matrices, the iterative (stochastic) model,
 stationary states from the sum functions, numeric continuation and bifurcation diagrams,
+several species (:mod:`reduced.species`: flux laws per species, Hopf points, limit cycles)
 and symbolic analysis with sympy. Takes numpy arrays (``Run.fillings``,
 ``Run.transitions``); never imports the simulation engine.
 """
 
-from . import symbolic
+from . import species, symbolic
 from .continuation import ContinuationOptions, bifurcation_diagram
 from .diagram import BifurcationDiagram, Branch, SpecialPoint, describe_model
 from .flux import (
@@ -30,6 +31,13 @@ from .matrices import (
     shares,
     validate_flux_matrix,
 )
+from .species import (
+    EggersMixtureFlux,
+    SpeciesFlux,
+    continue_species,
+    limit_cycle,
+    species_iterate,
+)
 from .stationary import (
     StationaryState,
     conserving_basis,
@@ -48,6 +56,12 @@ __all__ = [
     "Branch",
     "CallableFlux",
     "EggersFlux",
+    "EggersMixtureFlux",
+    "continue_species",
+    "limit_cycle",
+    "species",
+    "species_iterate",
+    "SpeciesFlux",
     "conserving_basis",
     "describe_model",
     "ContinuationOptions",

@@ -25,6 +25,7 @@ __all__ = [
     "jacobian",
     "phi",
     "stationarity_conditions",
+    "species_jacobian",
     "sum_functions",
 ]
 
@@ -129,6 +130,65 @@ def jacobian(C: sp.Matrix, slopes=None) -> sp.Matrix:
     K = C.shape[0]
     slopes = list(slopes) if slopes is not None else [_dF(x) for x in _filling_symbols(K)]
     return C.T * sp.diag(*slopes)
+
+
+def species_jacobian(C: sp.Matrix, n_species: int = 2, *, derivatives=None,
+                     restricted: bool = True) -> sp.Matrix:
+    """The Jacobian of the model of several species (:mod:`reduced.species`): entries
+    C_jk dF_s/dn_r(n_j) at row k S + s, column j S + r.
+
+    Parameters
+    ----------
+    C : sympy.Matrix (K, K)
+    n_species : int
+        S.
+    derivatives : sympy.Matrix (S, S), optional
+        dF_s/dn_r, the same in every compartment (a state whose compartments hold the same
+        fillings, e.g. the symmetric one); default: each species' flux ``F_s`` an undefined
+        Function of the fillings ``n{j}_{r}`` of compartment j, differentiated there.
+    restricted : bool
+        On the subspace that keeps every species' total (coordinates n{k}_{s} - n{K}_{s},
+        k < K), where the eigenvalues decide stability (default); else the full K S matrix.
+
+    Examples
+    --------
+    Two compartments exchanging both species at the symmetric state: the trace and the
+    determinant of the characteristic polynomial give the Hopf condition (trace 0,
+    determinant > 0: F_aa + F_bb = 0 with F_aa F_bb > F_ab F_ba):
+
+    >>> import sympy as sp
+    >>> from reduced import symbolic
+    >>> D = sp.Matrix(2, 2, sp.symbols("F_aa F_ab F_ba F_bb"))
+    >>> J = symbolic.species_jacobian(sp.Matrix([[-1, 1], [1, -1]]), derivatives=D)
+    >>> sp.expand(symbolic.characteristic_polynomial(J))
+    4*F_aa*F_bb + 2*F_aa*lambda - 4*F_ab*F_ba + 2*F_bb*lambda + lambda**2
+    """
+    K, S = C.shape[0], n_species
+    n = [[sp.Symbol(f"n{j + 1}_{r + 1}", nonnegative=True) for r in range(S)] for j in range(K)]
+    F = [sp.Function(f"F_{s + 1}") for s in range(S)]
+    J = sp.zeros(K * S, K * S)
+    for k in range(K):
+        for j in range(K):
+            if C[j, k] == 0:
+                continue
+            for s in range(S):
+                for r in range(S):
+                    slope = (sp.diff(F[s](*n[j]), n[j][r]) if derivatives is None
+                             else derivatives[s, r])
+                    J[k * S + s, j * S + r] = C[j, k] * slope
+    if not restricted:
+        return J
+    # coordinates x_{k,s} = n_{k,s} - n_{K,s} of the conserving subspace: n_{K,s} = N_s - sum x
+    E = sp.zeros(K * S, (K - 1) * S)
+    for k in range(K - 1):
+        for s in range(S):
+            E[k * S + s, k * S + s] = 1
+            E[(K - 1) * S + s, k * S + s] = -1
+    P = sp.zeros((K - 1) * S, K * S)
+    for k in range(K - 1):
+        for s in range(S):
+            P[k * S + s, k * S + s] = 1
+    return P * J * E
 
 
 def characteristic_polynomial(J: sp.Matrix, variable=sp.Symbol("lambda")) -> sp.Expr:

@@ -35,8 +35,10 @@ from .species import (
     EggersMixtureFlux,
     SpeciesFlux,
     continue_species,
+    fit_eggers_mixture_flux,
     limit_cycle,
     species_iterate,
+    species_outflows,
 )
 from .stationary import (
     StationaryState,
@@ -61,6 +63,8 @@ __all__ = [
     "limit_cycle",
     "species",
     "species_iterate",
+    "species_outflows",
+    "fit_eggers_mixture_flux",
     "SpeciesFlux",
     "conserving_basis",
     "describe_model",

@@ -33,9 +33,10 @@ import numpy as np
 from .matrices import validate_flux_matrix
 from .stationary import conserving_basis
 
-__all__ = ["EggersMixtureFlux", "LimitCycle", "SpeciesBranch", "SpeciesFlux", "SpeciesPoint",
-           "continue_species", "limit_cycle", "refine_species_state", "species_basis",
-           "species_iterate", "species_jacobian", "species_ode", "species_rates"]
+__all__ = ["EggersMixtureFlux", "LimitCycle", "SpeciesBranch", "SpeciesFlux", "SpeciesOutflows",
+           "SpeciesPoint", "continue_species", "fit_eggers_mixture_flux", "limit_cycle",
+           "refine_species_state", "species_basis", "species_iterate", "species_jacobian",
+           "species_ode", "species_outflows", "species_rates"]
 
 
 class SpeciesFlux:
@@ -129,6 +130,95 @@ class EggersMixtureFlux(SpeciesFlux):
         return own + cross
 
 
+# -- measured outflows ----------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class SpeciesOutflows:
+    """Outflows of every species from a compartment, observed once a period: the fillings
+    ``n`` (m, S) of the compartment at the start of the period and the grains of each species
+    ``x`` (m, S) that left it during the period, pooled over compartments, periods and runs."""
+
+    n: np.ndarray
+    x: np.ndarray
+
+    def binned(self, edges, *, min_count: int = 5):
+        """Mean outflows in bins of the fillings: ``edges`` a sequence of S bin-edge arrays
+        [grains]; returns (centres (b, S) of the bins' observations, mean outflow (b, S),
+        standard error (b, S), count (b,)) of the bins with at least ``min_count``
+        observations (the error from the spread within the bin; successive periods are
+        correlated, so it is a lower bound)."""
+        S = self.n.shape[1]
+        if len(edges) != S:
+            raise ValueError(f"edges must give {S} arrays of bin edges, one per species")
+        idx = [np.digitize(self.n[:, s], edges[s]) - 1 for s in range(S)]
+        inside = np.all([(i >= 0) & (i < len(e) - 1) for i, e in zip(idx, edges)], axis=0)
+        keys = np.ravel_multi_index([i[inside] for i in idx], [len(e) - 1 for e in edges])
+        n, x = self.n[inside], self.x[inside]
+        order = np.argsort(keys, kind="stable")
+        keys, n, x = keys[order], n[order], x[order]
+        cuts = np.flatnonzero(np.diff(keys)) + 1
+        out = []
+        for nb, xb in zip(np.split(n, cuts), np.split(x, cuts)):
+            if len(nb) >= min_count:
+                out.append((nb.mean(axis=0), xb.mean(axis=0),
+                            xb.std(axis=0, ddof=1) / np.sqrt(len(xb)), len(xb)))
+        if not out:
+            raise ValueError(f"no bin holds {min_count} observations")
+        centre, mean, err, count = (np.array(v) for v in zip(*out))
+        return centre, mean, err, count
+
+
+def species_outflows(species_fillings, species_transitions) -> SpeciesOutflows:
+    """The outflows of every species from every compartment in every period of one or several
+    runs: ``species_fillings`` (P + 1, K, S) and ``species_transitions`` (P, K, K, S) of
+    :class:`edmd.Run` (or lists of them). X_{k,s} = n_{k,s} - transitions[t, k, k, s]."""
+    if isinstance(species_fillings, np.ndarray) and species_fillings.ndim == 3:
+        species_fillings, species_transitions = [species_fillings], [species_transitions]
+    ns, xs = [], []
+    for f, tr in zip(species_fillings, species_transitions):
+        f, tr = np.asarray(f), np.asarray(tr)
+        if f.ndim != 3 or tr.shape != (f.shape[0] - 1, f.shape[1], f.shape[1], f.shape[2]):
+            raise ValueError(f"species_fillings {f.shape} and species_transitions {tr.shape} must "
+                             "be (P + 1, K, S) and (P, K, K, S)")
+        stay = np.einsum("tkks->tks", tr)
+        ns.append(f[:-1].reshape(-1, f.shape[2]))
+        xs.append((f[:-1] - stay).reshape(-1, f.shape[2]))
+    return SpeciesOutflows(n=np.concatenate(ns).astype(float), x=np.concatenate(xs).astype(float))
+
+
+def fit_eggers_mixture_flux(outflows: SpeciesOutflows, edges, *, min_count: int = 5):
+    """:class:`EggersMixtureFlux` fitted to the binned mean outflows (weighted least squares,
+    the first species' weight fixed to 1). Returns (flux, standard errors of (a, b, weights)
+    as a dict of arrays, reduced chi2)."""
+    from scipy.optimize import least_squares
+    centre, mean, err, _count = outflows.binned(edges, min_count=min_count)
+    S = centre.shape[1]
+    sigma = np.maximum(err, 0.5 * np.median(err[err > 0]) if (err > 0).any() else 1.0)
+    m = centre @ np.ones(S)
+    # start: one species' Eggers fit for each (a from the small-m slope, b from the peak)
+    a0 = np.array([max(np.median(mean[:, s] / np.maximum(centre[:, s] * m, 1e-9)), 1e-12)
+                   for s in range(S)])
+    b0 = np.full(S, 1.0 / max(np.max(m), 1.0) ** 2)
+
+    def model(q):
+        a, b, w = q[:S], q[S:2 * S], np.concatenate([[1.0], q[2 * S:]])
+        return EggersMixtureFlux(np.abs(a), np.abs(b), np.abs(w))
+
+    def residual(q):
+        return ((model(q)(centre) - mean) / sigma).ravel()
+
+    q0 = np.concatenate([a0, b0, np.ones(S - 1)])
+    fit = least_squares(residual, q0, x_scale=np.abs(q0) + 1e-12, method="lm", max_nfev=20000)
+    dof = max(fit.fun.size - fit.x.size, 1)
+    chi2 = float(fit.fun @ fit.fun / dof)
+    try:
+        cov = np.linalg.inv(fit.jac.T @ fit.jac) * chi2
+        se = np.sqrt(np.diag(cov))
+    except np.linalg.LinAlgError:
+        se = np.full(fit.x.size, np.nan)
+    errors = {"a": se[:S], "b": se[S:2 * S], "weights": np.concatenate([[0.0], se[2 * S:]])}
+    return model(fit.x), errors, chi2
+
+
 # -- the model ------------------------------------------------------------------------------------
 def _check(flux, C, n):
     C = validate_flux_matrix(C)
@@ -186,7 +276,7 @@ def refine_species_state(flux: SpeciesFlux, C, n, *, tol: float = 1e-12,
 
 
 def species_iterate(flux: SpeciesFlux, C, n0, n_steps: int, *, noise=None, seed=None,
-                    record_every: int = 1) -> np.ndarray:
+                    record_every: int = 1, transitions: bool = False):
     """The iterative model: fillings (R, n_records, K, S) of R realisations from n0 ((K, S) or
     (R, K, S)), one step a period, record r being step ``r * record_every``.
 
@@ -194,36 +284,49 @@ def species_iterate(flux: SpeciesFlux, C, n0, n_steps: int, *, noise=None, seed=
     [0, n_{j,s}]) to its neighbours k in the shares c_jk / w_j. ``noise=None``: the
     deterministic map, the Euler step of the ODE; ``"binomial"``: integer fillings,
     X_{j,s} ~ B(n_{j,s}, X_{j,s} / n_{j,s}) split by a multinomial draw. Every species' total
-    is conserved (exactly for the integers).
+    is conserved (exactly for the integers). With ``transitions`` (and ``record_every=1``)
+    also the (R, n_steps, K, K, S) counts of each step, as :class:`edmd.Run` has them
+    (``[t, j, k, s]``: species s in j at step t and in k at t + 1).
     """
     C, n = _check(flux, C, n0)
     if noise not in (None, "binomial"):
         raise ValueError(f"noise={noise!r} must be None or 'binomial'")
     if not (isinstance(record_every, (int, np.integer)) and record_every >= 1):
         raise ValueError(f"record_every={record_every!r} must be an integer >= 1")
+    if transitions and record_every != 1:
+        raise ValueError("transitions are recorded at every step: record_every must be 1")
     n = np.array(n[None] if n.ndim == 2 else n, dtype=float)
     if noise == "binomial":
         n = np.rint(n)
     rng = np.random.default_rng(seed)
+    R, K, S = n.shape
     w = -np.diag(C)
     share = np.divide(C, w[:, None], out=np.zeros_like(C), where=w[:, None] > 0)
     np.fill_diagonal(share, 0.0)
-    records = [n.copy()]
+    records, moves = [n.copy()], []
+    diagonal = np.arange(K)
     for step in range(1, n_steps + 1):
         X = np.clip(flux(n) * w[None, :, None], 0.0, n)
         if noise is None:
-            n = n - X + np.einsum("jk,rjs->rks", share, X)
+            M = share[None, :, :, None] * X[:, :, None, :]                 # (R, j, k, S)
         else:
             p = np.divide(X, n, out=np.zeros_like(X), where=n > 0)
             gone = rng.binomial(n.astype(np.int64), np.clip(p, 0.0, 1.0))
-            moved = -gone.astype(float)
+            M = np.zeros((R, K, K, S))
             for j in np.flatnonzero(w > 0):
-                sent = rng.multinomial(gone[:, j, :], share[j])       # (R, S, K)
-                moved += np.transpose(sent, (0, 2, 1))
-            n = n + moved
+                M[:, j] = np.transpose(rng.multinomial(gone[:, j, :], share[j]), (0, 2, 1))
+            X = gone.astype(float)
+        M[:, diagonal, diagonal, :] = n - X
+        n = M.sum(axis=1)
+        if transitions:
+            moves.append(M)
         if step % record_every == 0:
             records.append(n.copy())
-    return np.stack(records, axis=1)
+    fillings = np.stack(records, axis=1)
+    if not transitions:
+        return fillings
+    moves = np.stack(moves, axis=1) if moves else np.zeros((R, 0, K, K, S))
+    return fillings, (moves.astype(np.int64) if noise == "binomial" else moves)
 
 
 def species_ode(flux: SpeciesFlux, C, n0, duration: float, *, n_points: int = 1000,

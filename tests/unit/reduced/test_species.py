@@ -113,3 +113,26 @@ def test_stationary_state_and_its_jacobian():
     full = np.sort_complex(np.linalg.eigvals(species_jacobian(F, PAIR, state, restricted=False)))
     part = np.sort_complex(np.linalg.eigvals(species_jacobian(F, PAIR, state)))
     np.testing.assert_allclose(np.sort_complex(np.concatenate([part, [0, 0]])), full, atol=1e-9)
+
+
+def test_measured_outflows_give_back_the_law():
+    """The integer model drawn from a known law (four compartments, two species, 60
+    realisations x 400 periods): the outflows measured from its fillings and transitions (as
+    from an MD run's species_fillings and species_transitions), binned and fitted, give back
+    the law's parameters within four standard errors."""
+    from reduced.species import fit_eggers_mixture_flux, species_outflows
+    law = EggersMixtureFlux([4e-3, 2e-3], [6e-5, 9e-5], [1.0, 1.8])
+    C = reduced.paper_flux_matrix()
+    rng = np.random.default_rng(3)
+    n0 = np.stack([rng.multinomial(80, [0.25] * 4) for _ in range(2)], axis=-1)   # (K, S)
+    fillings, moves = species_iterate(law, C, np.stack([n0] * 60), 400, noise="binomial", seed=4,
+                                      transitions=True)
+    np.testing.assert_array_equal(moves.sum(axis=3), fillings[:, :-1])       # from j
+    np.testing.assert_array_equal(moves.sum(axis=2), fillings[:, 1:])        # into k
+    obs = species_outflows(list(fillings.astype(np.int64)), list(moves))
+    np.testing.assert_allclose(obs.x.mean(axis=0), law(obs.n).mean(axis=0), rtol=0.02)
+    fit, err, chi2 = fit_eggers_mixture_flux(obs, [np.arange(0, 161, 10)] * 2)
+    for got, want, e in ((fit.a, law.a, err["a"]), (fit.b, law.b, err["b"]),
+                         (fit.w[1:], law.w[1:], err["weights"][1:])):
+        assert np.all(np.abs(got - want) < 4 * e), (got, want, e)
+    assert chi2 < 3

@@ -12,7 +12,7 @@ import numpy as np
 from . import surfaces as sf
 from .engines import engine_class
 from .engines.warmup import prepare
-from .files import Run, transition_counts
+from .files import Run, grains_fields, transition_counts
 from .geometry import CONTAINERS, Container, PeriodicBox, ShakenBox, SpaceGrainsCell, container_fields
 from .initial import random_positions, random_velocities
 from .params import INERTIA_FACTOR, Grains, Mixture, ParameterError, mixture_of
@@ -304,7 +304,7 @@ class Simulation:
         """Parameters of this simulation as plain values."""
         return {"container": type(self.container).__name__,
                 **{f"container.{k}": v for k, v in container_fields(self.container).items()},
-                **{f"grains.{k}": v for k, v in dataclasses.asdict(self.grains).items()},
+                **{f"grains.{k}": v for k, v in grains_fields(self.grains).items()},
                 "engine": self.engine.name, "seed": self.seed if isinstance(self.seed, int) else None,
                 "period": self.container.period, "tc": self.grains.tc_for(self.container.impact_speed),
                 **self.engine.metadata()}

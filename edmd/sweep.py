@@ -129,8 +129,7 @@ class SweepResult:
     def format_table(self) -> str:
         """The table as aligned text, one run a line."""
         head = [*self.varied, "seed", "status", "final fillings", "mean fillings (2nd half)"]
-        rows = [[*(f"{r.parameters[n]:g}" if isinstance(r.parameters[n], float)
-                   else str(r.parameters[n]) for n in self.varied), str(r.seed), r.status,
+        rows = [[*(_label(r.parameters[n]) for n in self.varied), str(r.seed), r.status,
                  " ".join(map(str, r.final_fillings)),
                  " ".join(f"{x:.1f}" for x in r.mean_fillings)] for r in self.runs]
         widths = [max(len(x) for x in col) for col in zip(head, *rows)]
@@ -203,15 +202,19 @@ def run_task(task: SweepTask) -> SweepRecord:
     return _summary(read_run_file(task.path), task, status)
 
 
+def _label(v) -> str:
+    """A parameter value in a few characters (file names, tables): numbers with %g, sequences
+    joined by x, grains as each species' count and radius [mm]."""
+    if isinstance(v, (tuple, list)):
+        return "x".join(_label(x) for x in v)
+    if isinstance(v, (Grains, Mixture)):
+        species = v.species if isinstance(v, Mixture) else (v,)
+        return "+".join(f"{g.n_grains}r{g.radius * 1e3:g}mm" for g in species)
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
 def _file_name(values: dict, seed: int) -> str:
-    def fmt(v):
-        if isinstance(v, (tuple, list)):
-            return "x".join(fmt(x) for x in v)
-        if isinstance(v, (Grains, Mixture)):       # counts and radii [mm] of each species
-            species = v.species if isinstance(v, Mixture) else (v,)
-            return "+".join(f"{g.n_grains}r{g.radius * 1e3:g}mm" for g in species)
-        return f"{v:g}" if isinstance(v, float) else str(v)
-    parts = [f"{k}={fmt(v)}" for k, v in values.items()] + [f"seed={seed}"]
+    parts = [f"{k}={_label(v)}" for k, v in values.items()] + [f"seed={seed}"]
     return re.sub(r"[^A-Za-z0-9=._+-]", "_", "_".join(parts)) + ".h5"
 
 

@@ -12,11 +12,14 @@ Examples
     granular-demon run --grains 300 --periods 40 --seed 1 --checkpoint-every 5 --out run.h5
     granular-demon resume run.h5
     granular-demon info run.h5
+    granular-demon run --mixture 2000:0.5,250:1.0 --periods 40 --out mix.h5   # two species
+    granular-demon plot species mix.h5 --out species.png
 """
 from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import itertools
 import json
 import math
@@ -76,6 +79,11 @@ def _int_list(text: str) -> list[int]:
     return values
 
 
+def _fillings(text: str) -> list[list[int]]:
+    """``--fillings``: one list of integers per species, separated by '/'."""
+    return [_int_list(part) for part in text.split("/")]
+
+
 def _float_pair(text: str) -> tuple[float, float]:
     try:
         lo, hi = (float(x) for x in text.split(","))
@@ -98,6 +106,38 @@ def _gravity(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"{text!r} is out of range: |g| must be <= "
                                          f"{MAX_GRAVITY:g} m/s^2 (about 100 Earth gravities)")
     return values
+
+
+#: The form of ``--mixture``, quoted by its errors.
+MIXTURE_FORM = ("COUNT:RADIUS[:DENSITY] for each species, separated by commas, e.g. "
+                "2000:0.5,250:1.0 (grains, radius [mm], density [kg/m^3], default 2500)")
+
+
+def _mixture(text: str) -> tuple:
+    """``--mixture``: ``"2000:0.5,250:1.0:3000"`` -> ((2000, 0.5, None), (250, 1.0, 3000.0)),
+    counts, radii [mm] and densities [kg/m^3] (None: the Grains default) of the species."""
+    species = []
+    for item in text.split(","):
+        parts = item.strip().split(":")
+        try:
+            if len(parts) not in (2, 3):
+                raise ValueError
+            count, radius = int(parts[0]), float(parts[1])
+            density = float(parts[2]) if len(parts) == 3 else None
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} must be {MIXTURE_FORM}") from None
+        if count < 1 or not (math.isfinite(radius) and radius > 0) or \
+                (density is not None and not (math.isfinite(density) and density > 0)):
+            raise argparse.ArgumentTypeError(
+                f"{text!r}: species {item.strip()!r} is out of range: COUNT must be an integer "
+                f">= 1, RADIUS > 0 [mm] and DENSITY > 0 [kg/m^3]; the form: {MIXTURE_FORM}")
+        species.append((count, radius, density))
+    return tuple(species)
+
+
+def _mixture_text(species) -> str:
+    """``--mixture`` as typed (normalised)."""
+    return ",".join(f"{n}:{r:g}" + ("" if d is None else f":{d:g}") for n, r, d in species)
 
 
 def _add_simulation_options(p, *, sweep=False) -> None:
@@ -131,11 +171,17 @@ def _add_simulation_options(p, *, sweep=False) -> None:
                    help="cell: stop the pistons after this many periods (they rest at mean "
                         "positions)")
     g = p.add_argument_group("grains")
+    one = g.add_mutually_exclusive_group(required=True)
     if sweep:
-        g.add_argument("--grains", type=_int_list, required=True,
-                       help="numbers of grains to sweep, e.g. 300,600,900")
+        one.add_argument("--grains", type=_int_list, help="numbers of grains to sweep, e.g. 300,600,900")
     else:
-        g.add_argument("--grains", type=_counting(1), required=True, help="number of grains")
+        one.add_argument("--grains", type=_counting(1), help="number of grains")
+    one.add_argument("--mixture", type=_mixture, metavar="COUNT:RADIUS[:DENSITY],...",
+                     action="append" if sweep else "store",
+                     help="grains of several species instead: the count, radius [mm] and "
+                          "optionally density [kg/m^3] of each, e.g. 2000:0.5,250:1.0; the "
+                          "other grain options apply to every species"
+                          + ("; given several times, the mixtures are swept" if sweep else ""))
     g.add_argument("--radius", type=float, default=None, help="grain radius [mm] (0.5)")
     paper = ", ".join(f"{k} {v:g}" for k, v in PAPER_GRAINS.items())
     g.add_argument("--restitution", type=float, default=None,
@@ -146,8 +192,9 @@ def _add_simulation_options(p, *, sweep=False) -> None:
                    help="Coulomb friction mu (default: edmd.Grains.paper's)")
     g.add_argument("--tangential-restitution", type=float, default=None,
                    help=f"Walton's beta0 of rough grains (default: edmd.Grains.paper's; {paper})")
-    g.add_argument("--fillings", type=_int_list, default=None,
-                   help="grains per compartment at the start, e.g. 100,50,50,100")
+    g.add_argument("--fillings", type=_fillings, default=None,
+                   help="grains per compartment at the start, e.g. 100,50,50,100; with --mixture "
+                        "one list per species separated by '/', e.g. 30,10,10,10/8,1,1,0")
     g = p.add_argument_group("run")
     g.add_argument("--periods", type=_counting(1), required=True, help="number of drive periods")
     g.add_argument("--engine", choices=("event", "soft"), default="event",
@@ -187,9 +234,48 @@ def _parameters(a) -> dict:
         from .geometry import SpaceGrainsCell
         f = a.frequency if a.frequency is not None else SpaceGrainsCell().frequency
         params["drive_stop"] = a.stop_drive_at / f
+    mixtures = _mixtures(a)
     if a.fillings is not None:
-        params["fillings"] = tuple(a.fillings)
+        n_species = {len(m) for m in mixtures} or {1}
+        lists = a.fillings if mixtures or isinstance(a.fillings[0], list) else [a.fillings]
+        if len(n_species) > 1 or len(lists) != n_species.pop() or len({len(x) for x in lists}) != 1:
+            raise UserError(f"--fillings={'/'.join(','.join(map(str, x)) for x in lists)} must be "
+                            + ("one list of grains per compartment, e.g. 100,50,50,100"
+                               if not mixtures else
+                               "one list of grains per compartment for each species of "
+                               "--mixture, separated by '/', e.g. 30,10,10,10/8,1,1,0"))
+        params["fillings"] = tuple(lists[0]) if not mixtures else tuple(zip(*lists))
+    if mixtures and a.radius is not None:
+        raise UserError("--radius is not an option with --mixture: give each species' radius "
+                        f"there, {MIXTURE_FORM}")
     return params
+
+
+def _mixtures(a) -> list:
+    """The species of each ``--mixture`` given (a run: at most one; a sweep: any number)."""
+    given = getattr(a, "mixture", None)
+    if given is None:
+        return []
+    return given if isinstance(given, list) else [given]
+
+
+def _mixture_of(params: dict, species):
+    """The :class:`edmd.Mixture` of ``--mixture``'s species (count, radius [mm], density), the
+    other grain fields of the SI parameters ``params`` applying to every species."""
+    from .params import Grains, Mixture
+    g_names = {f.name for f in dataclasses.fields(Grains)}
+    common = Grains(**{k: v for k, v in params.items() if k in g_names and k != "radius"},
+                    n_grains=1)
+    return Mixture([dataclasses.replace(common, n_grains=n, radius=r * MM,
+                                        **({} if d is None else {"density": d}))
+                    for n, r, d in species])
+
+
+def _without_grain_fields(params: dict) -> dict:
+    """The parameters but the grain fields (a Mixture, grains=, holds them)."""
+    from .params import Grains
+    g_names = {f.name for f in dataclasses.fields(Grains)}
+    return {k: v for k, v in params.items() if k not in g_names}
 
 
 #: Cell and grain options given in mm: SI field name -> option.
@@ -200,13 +286,21 @@ _MM_OPTIONS = {"width": "width", "depth": "depth", "piston_distance": "piston-di
 
 
 @contextlib.contextmanager
-def _in_paper_units(a):
+def _in_paper_units(a, species=None):
     """Quote an out-of-range cell or grain value as the user typed it (mm; a layout) before
-    the SI text, naming an option the user gave among those the range involves."""
+    the SI text, naming an option the user gave among those the range involves (a mixture's:
+    ``--mixture``, or the one of ``species``)."""
     try:
         yield
     except ValueError as exc:
         fields = getattr(exc, "fields", ()) or (str(exc).split("=", 1)[0],)
+        mixture = species if species is not None else getattr(a, "mixture", None)
+        if isinstance(mixture, list) and len(mixture) == 1:
+            mixture = mixture[0]
+        if mixture is not None and set(fields) & {"n_grains", "radius", "density", "grains"}:
+            named = (f"--mixture={_mixture_text(mixture)}" if isinstance(mixture, tuple) else
+                     "one of the --mixture")
+            raise UserError(f"{named} is out of range ({exc})") from None
         for field in fields:
             value = getattr(a, field, None)
             if value is None:
@@ -266,16 +360,28 @@ def cmd_run(a) -> int:
                   hint=f"resume it with 'granular-demon resume {a.out}'")
     a.interrupt_hint = f"resume with '{PROG} resume {out}'"
     params = _parameters(a)
-    params["n_grains"] = a.grains
     with _in_paper_units(a):
+        if a.mixture is None:
+            params["n_grains"] = a.grains
+        else:
+            params = {**_without_grain_fields(params), "grains": _mixture_of(params, a.mixture)}
         sim = Simulation.from_parameters(params, seed=a.seed)
     if a.seed is None:
         print(f"seed {sim.seed} (repeat this run with --seed {sim.seed})")
     run = sim.run(a.periods, out=out, checkpoint_every=a.checkpoint_every,
                   snapshot_every=a.snapshot_every, progress=not a.quiet)
-    print(f"{out}: {run.n_samples} periods, final fillings {run.fillings[-1].tolist()}, "
-          f"{run.stats['events_per_s']:.3g} events/s")
+    print(f"{out}: {run.n_samples} periods, final fillings {run.fillings[-1].tolist()}"
+          + _species_text(run) + f", {run.stats['events_per_s']:.3g} events/s")
     return 0
+
+
+def _species_text(run) -> str:
+    """The final fillings of each species of a mixture (nothing for one species)."""
+    if run.n_species == 1:
+        return ""
+    last = run.species_fillings[-1]
+    return " (" + "; ".join(f"species {s + 1}: {last[:, s].tolist()}"
+                            for s in range(run.n_species)) + ")"
 
 
 def cmd_resume(a) -> int:
@@ -287,7 +393,8 @@ def cmd_resume(a) -> int:
         return 0
     a.interrupt_hint = f"resume with '{PROG} resume {a.file}'"
     run = Simulation.resume(a.file, n_periods=a.periods, progress=not a.quiet)
-    print(f"{a.file}: {run.n_samples} periods, final fillings {run.fillings[-1].tolist()}")
+    print(f"{a.file}: {run.n_samples} periods, final fillings {run.fillings[-1].tolist()}"
+          + _species_text(run))
     return 0
 
 
@@ -324,18 +431,39 @@ def _vary(items) -> dict:
 
 
 def cmd_sweep(a) -> int:
+    from .params import Grains
+    from .simulation import split_parameters
     from .sweep import process_pool, sweep
     params = _parameters(a)
-    vary = {"n_grains": a.grains, **_vary(a.vary)}
-    from .simulation import split_parameters
+    vary = _vary(a.vary)
+    if a.mixture is None:
+        vary = {"n_grains": a.grains, **vary}
+    else:     # the mixtures are swept (their file names give each species' count and radius)
+        fixed = {f.name for f in dataclasses.fields(Grains)} & set(vary)
+        if fixed:
+            name = next(o for o, (key, _) in VARIABLE.items() if key in fixed)
+            raise UserError(f"--vary {name} is not an option with --mixture: a sweep of mixtures "
+                            "varies the mixtures (--mixture given once for each) and the cell's "
+                            f"options; --{name} gives every species its value")
+        mixtures = []
+        for species in a.mixture:
+            with _in_paper_units(a, species):
+                mixtures.append(_mixture_of(params, species))
+        params, vary = _without_grain_fields(params), {"grains": mixtures, **vary}
     with _in_paper_units(a):   # every run's parameters checked before the sweep starts
         options = {key: (name, factor) for name, (key, factor) in VARIABLE.items()}
         for combo in itertools.product(*vary.values()):
+            values = dict(zip(vary, combo))
+            species = (a.mixture[vary["grains"].index(values["grains"])] if "grains" in values
+                       else None)
             try:
-                container, grains, *_ = split_parameters({**params, **dict(zip(vary, combo))})
-                container.check_grains(grains)
+                with _in_paper_units(a, species):       # a mixture's range: --mixture's
+                    container, grains, *_ = split_parameters({**params, **values})
+                    container.check_grains(grains)
+            except UserError:
+                raise
             except ValueError as exc:
-                if not set(vary) - {"n_grains"}:
+                if not set(vary) - {"n_grains", "grains"}:
                     raise
                 run = ", ".join(f"{options[k][0]}={v / options[k][1]:g}" for k, v in zip(vary, combo)
                                 if k in options)
@@ -432,7 +560,7 @@ def cmd_flux(a) -> int:
     if a.fit:
         cell, grains = files[0].container, files[0].grains
         lam = min(cell.compartment_size) if hasattr(cell, "compartment_size") else cell.length
-        s = math.pi * grains.radius**2 / lam**2
+        s = _cross_section(grains) / lam**2
         sigma = stats.standard_error
         ok = np.isfinite(sigma) & (sigma > 0)
         try:
@@ -455,6 +583,13 @@ def cmd_flux(a) -> int:
             save_fit.write_text(json.dumps(values, indent=1))
             print(f"wrote {save_fit}")
     return 0
+
+
+def _cross_section(grains) -> float:
+    """pi R^2 of a grain [m^2]; of a mixture, its mean over the grains."""
+    from .params import mixture_of
+    mix = mixture_of(grains)
+    return sum(n * math.pi * g.radius**2 for n, g in zip(mix.counts, mix.species)) / mix.n_grains
 
 
 def _fit_warnings(fit, n) -> list[str]:
@@ -625,6 +760,10 @@ def cmd_plot(a) -> int:
         fig = diagram.plot().figure
     elif a.kind == "fillings":
         fig = plot.fillings([rf.run for rf in _run_files(a.files)]).figure
+    elif a.kind == "species":
+        if len(a.files) > 1:
+            raise UserError("'plot species' draws one run file: give one")
+        fig = plot.species_fillings(_run_files(a.files)[0].run).figure
     elif a.kind == "flux":
         import reduced
         _files, stats = _pooled_flux(a.files)
@@ -640,11 +779,11 @@ def cmd_plot(a) -> int:
         rf = _run_files(a.files[:1])[0]
         positions, label = plot.frame(rf, a.frame)
         if a.kind == "topview":
-            fig = plot.topview(positions, rf.container, rf.grains.radius, title=label)[0, 0].figure
+            fig = plot.topview(positions, rf.container, rf.grains, title=label)[0, 0].figure
         elif a.kind == "snapshot3d":
-            fig = plot.snapshot3d(positions, rf.container, title=label).figure
+            fig = plot.snapshot3d(positions, rf.container, title=label, grains=rf.grains).figure
         else:
-            fig = plot.cell_picture(positions, rf.container, rf.grains.radius, title=label)
+            fig = plot.cell_picture(positions, rf.container, rf.grains, title=label)
     _save_figure(fig, out)
     return 0
 
@@ -745,7 +884,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_diagram)
 
     r = sub.add_parser("plot", help="figures to PNG/PDF")
-    r.add_argument("kind", choices=("fillings", "flux", "topview", "snapshot3d", "cell", "diagram"))
+    r.add_argument("kind", choices=("fillings", "species", "flux", "topview", "snapshot3d", "cell",
+                                    "diagram"),
+                   help="species: the fillings of each species of a mixture (shares of its grains)")
     r.add_argument("files", nargs="+", help="run files (a diagram .npz for 'diagram')")
     r.add_argument("--frame", type=int, default=-1,
                    help="snapshot index (-1: last; the checkpoint if none)")

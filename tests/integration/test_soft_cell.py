@@ -121,6 +121,69 @@ def test_threads_change_only_the_order_of_the_sums():
     assert (runs["one"][2], runs["two"][2]) == (1, 2)
 
 
+ADAPTIVE = """
+import json, sys
+import numpy as np
+import edmd
+from edmd.engines.soft import engine as se
+grains = edmd.Grains(n_grains=se.PARALLEL_FROM, restitution=0.8, friction=0.3)
+box = edmd.PeriodicBox(length=(grains.n_grains * grains.volume / 0.2) ** (1 / 3))
+out = {}
+def schedule(self):            # a schedule that changes threads and slice lengths every slice
+    self.slices += 1
+    return (1, 0.3) if self.slices % 2 else (2, 0.7)
+for key in ("fixed", "adaptive", "switching"):
+    if key == "switching":
+        se.ThreadChoice.pick = schedule
+    options = {"threads": 2} if key == "fixed" else {}
+    sim = edmd.Simulation(box, grains, seed=3, engine="soft", engine_options=options)
+    se.SLICE_GRAIN_STEPS = 20 * grains.n_grains           # slices of 20 steps
+    sim.run(duration=6e-5, progress=False)
+    choice = sim.engine.thread_choice
+    out[key] = (np.concatenate([sim.positions, sim.velocities, sim.angular_velocities]).tolist(),
+                None if choice is None else choice.slices, sim.metadata()["soft.adaptive_threads"])
+json.dump(out, sys.stdout)
+"""
+
+
+def test_adaptive_threads_do_not_change_the_run():
+    """The default from PARALLEL_FROM grains on cuts the pair list into one chunk per core and
+    runs each slice on one thread or on all (ThreadChoice): whatever the schedule of threads
+    and slice lengths, the run is the one of a fixed two-chunk, two-thread run, to the last
+    bit. In a subprocess (OpenMP threads stay out of the test process)."""
+    import json
+    import subprocess
+    import sys
+
+    import numba
+    if numba.config.NUMBA_NUM_THREADS != 2:
+        pytest.skip("written for numba's two threads of the test machine")
+    done = subprocess.run([sys.executable, "-c", ADAPTIVE], capture_output=True, text=True,
+                          timeout=900)
+    assert done.returncode == 0, done.stderr[-2000:]
+    runs = json.loads(done.stdout)
+    assert runs["fixed"][1:] == [None, False]
+    assert runs["adaptive"][2] and runs["adaptive"][1] >= 3 and runs["switching"][1] >= 3
+    np.testing.assert_array_equal(runs["adaptive"][0], runs["fixed"][0])
+    np.testing.assert_array_equal(runs["switching"][0], runs["fixed"][0])
+
+
+def test_thread_choice_follows_the_faster_and_probes_the_other():
+    from edmd.engines.soft.engine import PROBE_EVERY, PROBE_SHARE, ThreadChoice
+    choice = ThreadChoice(2)
+    assert choice.pick() == (2, 1.0)
+    choice.took(2, 3e-3)                       # two threads slow (a busy core)
+    assert choice.pick() == (1, PROBE_SHARE)
+    choice.took(1, 1e-3)
+    picks = []
+    for _ in range(2 * PROBE_EVERY):
+        picks.append(choice.pick())
+        choice.took(picks[-1][0], 1e-3 if picks[-1][0] == 1 else 3e-3)
+    assert picks.count((2, PROBE_SHARE)) == 2 and picks.count((1, 1.0)) == 2 * PROBE_EVERY - 2
+    choice.took(2, 0.5e-3)                     # the other core freed
+    assert choice.pick()[0] == 2
+
+
 def test_threads_out_of_range_are_refused():
     grains = edmd.Grains(n_grains=20)
     for bad in (0, 1.5, 10**6):

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import time
 
 import numba
 import numpy as np
@@ -57,6 +58,9 @@ STEPS_PER_CONTACT = 50
 #: about 7 us each to start on the 2-core test machine; two threads ran 0.96-1.20 times as
 #: fast as one at N = 1000, 1.39-1.45 times at N = 4200 (``benchmarks/bench_soft.py``).
 PARALLEL_FROM = 3000
+#: Slices between two probes of the thread count not in use (:class:`ThreadChoice`), and the
+#: length of a probe in slices.
+PROBE_EVERY, PROBE_SHARE = 16, 0.25
 #: Default sticking relaxation time of the tangential force, in pair contact durations.
 TANGENTIAL_RELAXATION = 0.1
 #: Default Verlet-list skin, in grain radii.
@@ -119,6 +123,40 @@ def tangential_stiffness_for(beta0, effective_mass, contact_duration, restitutio
     return -math.log(-beta0) * effective_mass / ((1.0 + 1.0 / q) * t_plus)
 
 
+class ThreadChoice:
+    """The soft engine's default threads from :data:`PARALLEL_FROM` grains on: each slice of
+    steps runs on all threads or on one, whichever ran its latest slice faster per step; every
+    :data:`PROBE_EVERY` slices the other one runs a shorter slice (:data:`PROBE_SHARE` of
+    one), so that the choice follows the machine's load. A parallel step waits for its slowest
+    thread: with another process on one of the two cores two threads ran 2.6 times slower than
+    one (docs/speed.md); on an idle machine they run 1.3-1.45 times faster."""
+
+    def __init__(self, most: int):
+        self.options = (int(most), 1)
+        self.cost = {}                     # threads -> wall seconds per step, latest slice
+        self.slices = 0
+
+    def best(self) -> int:
+        """The thread count that ran its latest slice faster (all threads until both ran)."""
+        untried = [o for o in self.options if o not in self.cost]
+        return untried[0] if untried else min(self.cost, key=self.cost.get)
+
+    def pick(self) -> tuple[int, float]:
+        """(threads, share of a full slice) for the next slice."""
+        self.slices += 1
+        untried = [o for o in self.options if o not in self.cost]
+        if untried:
+            return untried[0], PROBE_SHARE if len(untried) < len(self.options) else 1.0
+        best = self.best()
+        if self.slices % PROBE_EVERY == 0:
+            return next(o for o in self.options if o != best), PROBE_SHARE
+        return best, 1.0
+
+    def took(self, threads: int, seconds_per_step: float) -> None:
+        """What the slice just run cost."""
+        self.cost[threads] = seconds_per_step
+
+
 def _default_tangential_stiffness(contact: SoftContact) -> float:
     """The default k_t [kg/s] of a contact: its sticking relaxation time ``q m_eff / ((1 + q)
     k_t)`` is :data:`TANGENTIAL_RELAXATION` of its duration."""
@@ -167,9 +205,13 @@ class SoftEngine(Engine):
     threads : int or None
         Threads of the integrator and the force loop. The pair list is cut into this many
         chunks, so a run depends on ``threads`` only to floating-point order, and with one
-        thread it is the serial loop's to the last bit. Default: all of numba's threads (one
-        per core) from :data:`PARALLEL_FROM` grains on, one thread below, where starting the
-        parallel loops of a step costs more than they save (``benchmarks/bench_soft.py``).
+        thread it is the serial loop's to the last bit. Default: below :data:`PARALLEL_FROM`
+        grains one thread (starting the parallel loops of a step costs more than they save,
+        ``benchmarks/bench_soft.py``); from there on the pair list is cut into one chunk per
+        core and each slice of steps runs on one thread or on all, whichever ran faster
+        lately (:class:`ThreadChoice`: a parallel step waits for its slowest thread, so on a
+        machine whose other cores are busy one thread is the faster); the chunks being fixed,
+        the run is the same whichever threads ran it.
 
     Examples
     --------
@@ -192,11 +234,15 @@ class SoftEngine(Engine):
                  angular_accelerations=None, impact_speed=None, threads=None):
         n = grains.n_grains
         most = numba.config.NUMBA_NUM_THREADS
+        #: picks the threads of each slice (the default from PARALLEL_FROM grains on), or None
+        self.thread_choice = ThreadChoice(most) if threads is None and n >= PARALLEL_FROM \
+            and most > 1 else None
         if threads is None:
             threads = most if n >= PARALLEL_FROM else 1
         if not (isinstance(threads, (int, np.integer)) and 1 <= threads <= most):
             raise ParameterError(f"threads={threads!r} must be an integer in [1, {most}] "
                                  "(numba's threads on this machine)")
+        #: chunks of the pair list, and the most threads a slice runs on
         self.threads = int(threads)
         self._buf_acc = np.zeros((self.threads, n, 3))
         self._buf_alpha = np.zeros((self.threads, n, 3))
@@ -369,7 +415,8 @@ class SoftEngine(Engine):
                 "soft.contact_duration": self.contact_duration,
                 "soft.wall_contact_duration": self.wall_contact_duration,
                 "soft.time_step": self.time_step, "soft.skin": float(self.params[k.S_SKIN]),
-                "soft.beta0_pair": b_pair, "soft.beta0_wall": b_wall, "soft.threads": self.threads}
+                "soft.beta0_pair": b_pair, "soft.beta0_wall": b_wall, "soft.threads": self.threads,
+                "soft.adaptive_threads": self.thread_choice is not None}
 
     # -- running ------------------------------------------------------------------------------
     def advance(self, t_end: float) -> None:
@@ -385,11 +432,17 @@ class SoftEngine(Engine):
         # slices of about SLICE_GRAIN_STEPS grain-steps (the same steps as one call): between
         # two, Python may take a Ctrl-C and watch the run's cost
         slice_steps = max(1, SLICE_GRAIN_STEPS // self.pos.shape[0])
+        choice = self.thread_choice
         with self._threads():
             while s < n_steps:
                 if s > 0 and self.watch is not None:
                     self.watch(self.time + s * h)
                 end = min(n_steps, s + slice_steps)
+                if choice is not None:
+                    threads, share = choice.pick()
+                    numba.set_num_threads(threads)
+                    end = min(n_steps, s + max(1, int(share * slice_steps)))
+                    began, wall0 = s, time.perf_counter()
                 status, s = k.advance(self.time, h, s, end, self.pos, self.vel, self.omega,
                                       self.acc, self.alpha, self._acc_new, self._alpha_new,
                                       self._pos_old, self._vpred, self._wpred, self._pos_build,
@@ -397,6 +450,8 @@ class SoftEngine(Engine):
                                       self.origin, self.periodic, self._head, self._nxt,
                                       self._gcell, self._pair_i, self._pair_j, self._n_pairs,
                                       self.counters, self._buf_acc, self._buf_alpha)
+                if choice is not None and s > began:
+                    choice.took(threads, (time.perf_counter() - wall0) / (s - began))
                 if status == k.STATUS_OVERFLOW:
                     self._grow()
         self.time = float(t_end)

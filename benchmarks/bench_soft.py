@@ -2,6 +2,8 @@
 numba's, grain-steps per second and seconds per drive period, and the event engine's.
 
     python benchmarks/bench_soft.py [--n 1000 4200] [--periods 0.2]
+    python benchmarks/bench_soft.py --loaded [--n 4200]   # the default against 1 and all threads,
+                                                          # idle and beside a busy process
 
 The soft-sphere reference runs ``--periods`` periods (one and all threads, alternating twice,
 the better of each kept: the host's speed drifts), the event-driven engine fifty times as
@@ -9,6 +11,7 @@ many; all from the same uniform start after a warm-up call that compiles (or loa
 kernels. Wall seconds (the point of threads); the event engine's CPU seconds in brackets.
 """
 import argparse
+import multiprocessing
 import time
 
 import numba
@@ -28,11 +31,53 @@ def _run(engine, n_grains, n_periods, options=None, seed=1):
     return (time.perf_counter() - w0) / n_periods, (time.process_time() - c0) / n_periods, sim
 
 
+def _spin(stop):
+    """A busy process: one core's worth of load until ``stop`` is set."""
+    x = 0
+    while not stop.is_set():
+        for _ in range(100_000):
+            x += 1
+
+
+def print_loaded(sizes, n_periods, rounds=2):
+    """Wall seconds per period of the soft engine's default (adaptive threads), one thread and
+    all threads, on the idle machine and beside one busy process (a core taken), alternating."""
+    most = numba.config.NUMBA_NUM_THREADS
+    variants = (("default", None), ("1 thread", {"threads": 1}), (f"{most} threads", {"threads": most}))
+    print(f"soft engine, wall s per period ({n_periods} periods a run, best of {rounds}), idle and "
+          "with one busy process beside it")
+    print(f"{'N':>6} {'machine':>8} " + " ".join(f"{name:>12}" for name, _ in variants))
+    ctx = multiprocessing.get_context("spawn")
+    for n in sizes:
+        for load in ("idle", "1 busy"):
+            stop, busy = ctx.Event(), None
+            if load != "idle":
+                busy = ctx.Process(target=_spin, args=(stop,), daemon=True)
+                busy.start()
+            best = {}
+            try:
+                for _ in range(rounds):
+                    for name, options in variants:
+                        wall = _run("soft", n, n_periods, options)[0]
+                        best[name] = min(best.get(name, wall), wall)
+            finally:
+                stop.set()
+                if busy is not None:
+                    busy.join()
+            print(f"{n:>6} {load:>8} " + " ".join(f"{best[name]:>10.3g} s" for name, _ in variants),
+                  flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--periods", type=float, default=0.2, help="periods of the soft engine")
     ap.add_argument("--n", type=int, nargs="+", default=[1000, 4200])
+    ap.add_argument("--loaded", action="store_true",
+                    help="the default threads against 1 and all, idle and beside a busy process")
     args = ap.parse_args()
+    if args.loaded:
+        print_loaded([n for n in args.n if n >= 3000] or [4200], args.periods / 4)
+        return
     most = numba.config.NUMBA_NUM_THREADS
     print(f"soft engine on 1 and {most} threads (wall s per period, grain-steps/s), "
           "event engine (wall s per period, CPU in brackets)")

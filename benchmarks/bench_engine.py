@@ -331,7 +331,7 @@ def print_versus(source, rounds=6):
 def mixture_gas(n, phi, size_ratio):
     """An elastic periodic gas of n grains at packing fraction phi: one species (R = 0.5 mm)
     for ``size_ratio`` 1, else two species of equal density filling phi/2 each, the large one
-    ``size_ratio`` times the small's radius (0.5 mm); melted from a lattice start for about
+    ``size_ratio`` times the small's radius (0.5 mm); melted from a random start for about
     five collisions per grain. Returns the simulation and a duration [s] of about 20
     collisions per grain."""
     r = 0.5e-3
@@ -342,12 +342,8 @@ def mixture_gas(n, phi, size_ratio):
         grains = edmd.Mixture([edmd.Grains(n_grains=n - n_large, restitution=1.0, radius=r),
                                edmd.Grains(n_grains=n_large, restitution=1.0,
                                            radius=size_ratio * r)])
-    mix = edmd.params.mixture_of(grains)
-    box = edmd.PeriodicBox(length=(mix.volume / phi) ** (1 / 3))
-    # a simple cubic lattice of the largest spacing: sites shuffled so the species mix
-    rng = np.random.default_rng(1)
-    pos = lattice_start(box, n, mix.largest_radius, rng)[rng.permutation(n)]
-    sim = edmd.Simulation(box, grains, positions=pos, seed=1)
+    box = edmd.PeriodicBox(length=(edmd.params.mixture_of(grains).volume / phi) ** (1 / 3))
+    sim = edmd.Simulation(box, grains, seed=1)        # random start, the largest species first
     run, _, _ = timed(sim, duration=1e-3)
     rate = 2 * run.stats["collisions"] / (n * 1e-3)           # collisions per grain per second
     timed(sim, duration=5 / rate)

@@ -61,3 +61,11 @@ def test_segments_make_the_collisions_asked_for():
     sim, omega = bench.equilibrated_box(400, 0.1)
     run, _, _ = bench.timed(sim, duration=bench.duration_for(400, omega, 4000))
     assert 3000 < run.stats["collisions"] < 5000      # Enskog's rate, within its noise
+
+
+def test_mixture_gas_holds_both_species_at_the_packing_fraction():
+    sim, duration = bench.mixture_gas(400, 0.1, 2)
+    mix = sim.grains
+    assert mix.counts == (356, 44) and duration > 0
+    assert mix.volume / sim.container.volume == pytest.approx(0.1)
+    assert sim.engine.species_collisions.min() > 0          # melted: every pair kind met

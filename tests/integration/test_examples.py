@@ -20,6 +20,7 @@ CASES = [
     ("lattice_3x3.py", ["--quick"], "lattice_3x3.png"),
     ("custom_flux.py", ["--quick"], "custom_flux.png"),
     ("ground_demon.py", ["--quick"], "ground_demon.png"),
+    ("mixture_cell.py", ["--quick"], "mixture_cell.png"),
 ]
 
 

@@ -146,9 +146,16 @@ def random_positions(container, grains, rng, fillings=None) -> np.ndarray:
     return np.concatenate([p for s in range(ns) for p in out[s]])
 
 
-def random_velocities(n, scale, rng, zero_momentum=False) -> np.ndarray:
-    """Isotropic Gaussian velocities (n, 3) [m/s] with rms speed ``scale``."""
+def random_velocities(n, scale, rng, zero_momentum=False, masses=None) -> np.ndarray:
+    """Isotropic Gaussian velocities (n, 3) [m/s] with rms speed ``scale``, the same
+    distribution for every grain (in a mixture the temperatures m <v^2>/3 of the species then
+    start in the ratio of their masses). ``zero_momentum`` removes the centre-of-mass velocity
+    (weighted by ``masses`` [kg], (n,), when given: a mixture's)."""
     v = rng.normal(0.0, scale / math.sqrt(3.0), size=(n, 3))
     if zero_momentum and n > 1:
-        v -= v.mean(axis=0)
+        if masses is None:
+            v -= v.mean(axis=0)
+        else:
+            m = np.asarray(masses, dtype=float)
+            v -= (m[:, None] * v).sum(axis=0) / m.sum()
     return v

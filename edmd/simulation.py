@@ -133,8 +133,10 @@ class Simulation:
         if positions is None:
             positions = random_positions(container, grains, self.rng, fillings)
         if velocities is None:
-            velocities = random_velocities(n, container.velocity_scale, self.rng,
-                                           zero_momentum=isinstance(container, PeriodicBox))
+            velocities = random_velocities(
+                n, container.velocity_scale, self.rng,
+                zero_momentum=isinstance(container, PeriodicBox),
+                masses=grains.per_grain("mass") if isinstance(grains, Mixture) else None)
         for name, arr in (("positions", positions), ("velocities", velocities),
                           ("angular_velocities", angular_velocities)):
             if arr is not None and np.shape(arr) != (n, 3):

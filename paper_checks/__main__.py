@@ -79,7 +79,7 @@ def main(argv=None) -> int:
         Grains(n_grains=1, **{**PAPER_GRAINS, **changes})
     except ValueError as exc:
         parser.error(f"--{str(exc).split('=')[0].replace('_', '-')}: {exc}")
-    if changes and args.name in ("calibrate", "soft_gas"):
+    if changes and args.name in ("calibrate", "soft_gas", "mixture_kinetics"):
         parser.error(f"{args.name} sets the grain parameters itself: give no grain option")
     ctx = Context(out=Path(args.out), quick=args.quick, jobs=args.jobs, cached=args.cached,
                   grains={**PAPER_GRAINS, **changes}, pack=args.pack, regenerate=args.regenerate)

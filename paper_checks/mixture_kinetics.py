@@ -385,8 +385,10 @@ def _warm_up(sim, volume: float, collisions_per_grain: float, pieces: int = 5) -
 def zero_momentum_start(box, mixture, seed: int):
     """The engine's random start of ``mixture`` in ``box`` (seed ``seed``: every species with
     the same velocity distribution, so T_i proportional to m_i) with the centre-of-mass
-    velocity removed, as an :class:`edmd.Simulation`. (The random start zeroes the mean
-    velocity, not the momentum, of a mixture.)"""
+    velocity removed, as an :class:`edmd.Simulation`. (The full check's records were made
+    when the random start zeroed the mean velocity, not the momentum, of a mixture; the
+    engine's start now removes the centre-of-mass velocity itself, and this one only the
+    round-off left.)"""
     import edmd
     sim = edmd.Simulation(box, mixture, seed=seed)
     m = mixture.per_grain("mass")
@@ -800,17 +802,9 @@ def run(ctx: Context) -> list[Check]:
         rows.append(Check("mixture_kinetics", "HCS homogeneous in the window: largest flow energy / thermal",
                           worst, FLOW_LIMIT, f"< {FLOW_LIMIT:g}", "PASS" if worst < FLOW_LIMIT else "FAIL",
                           note=f"phi = {h['phi']:g}; {FLOW_CELLS}^3 cells; 1 for uncorrelated velocities"))
-    if ctx.grains != _default_grains():
-        rows.append(Check("mixture_kinetics", "grain options", "ignored", "-", "info", "INFO",
-                          note="the check sets its own grains"))
     if elastic or hcs:
         ctx.save(plot(elastic, at_phi, h["phi"], window), "mixture_kinetics")
         from edmd.files.atomic import write_atomically
         text = json.dumps(summary, indent=1, sort_keys=True)
         write_atomically(ctx.out / f"mixture_kinetics-{ctx.mode}.json", lambda f: f.write(text.encode()))
     return rows
-
-
-def _default_grains() -> dict:
-    from edmd.params import PAPER_GRAINS
-    return dict(PAPER_GRAINS)

@@ -146,3 +146,11 @@ def test_mixture_parameters_are_refused_by_name():
         edmd.Simulation(edmd.SpaceGrainsCell(), MIX, fillings=[8, 8, 8, 8])
     with pytest.raises(ValueError, match="radius"):       # the large species must fit the gaps
         edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Mixture([SMALL, edmd.Grains(n_grains=2, radius=4e-3)]))
+
+
+def test_random_start_of_a_mixture_in_a_box_has_no_momentum():
+    mix = edmd.Mixture([edmd.Grains(n_grains=300), edmd.Grains(n_grains=40, radius=1e-3)])
+    sim = edmd.Simulation(edmd.PeriodicBox(length=0.02), mix, seed=2, engine="oracle")
+    m = mix.per_grain("mass")
+    p = (m[:, None] * sim.velocities).sum(axis=0)
+    assert np.abs(p).max() < 1e-14 * m.sum() * np.abs(sim.velocities).max()

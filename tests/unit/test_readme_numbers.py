@@ -24,6 +24,7 @@ LINES = {
     "`Grains.paper`": r"score at eps = 0.85, mu = 0.3, beta0 = 0.35 \||best-scoring finalist",
     "speed against": r"^\| 4000 \|",
     "partitions 0 to 4 mm thick": r"thickness \| (0 mm|4 mm|thickness at which)",
+    "binary mixtures in a box": r"mixture_kinetics \| (elastic|HCS)",
 }
 
 

@@ -9,6 +9,6 @@ CHECKS = ("criterion", "fig1_ks", "fig4_fillings", "fig5_md_diagram", "fig6_flux
 #: of CPU in full mode), the ground experiments under gravity and the partitions' thickness
 #: (beyond the paper).
 EXTRA_CHECKS = ("calibrate", "soft_clusters", "soft_gas", "ground_eggers", "ground_fountain", "ground_row",
-                "thickness")
+                "thickness", "soft_mixture")
 
 __all__ = ["CHECKS", "EXTRA_CHECKS"]

@@ -21,6 +21,12 @@ small ``.npz`` record the moment it ends. Three kinds of run:
 - ``gas``: the driven gas of a few hundred grains, after :data:`GAS_WARMUP` periods measured
   in blocks of :data:`GAS_BLOCK` periods: granular temperature, piston contacts, grain-grain
   collisions and compartment flux per grain and period, and the density profile along z.
+- ``mixture_gas``: the same driven gas of several species (parameter ``species``: each
+  species' :class:`edmd.Grains` fields as pairs, ``pair_restitution``: (i, j, value)
+  triples; ``n_grains`` their total), after :data:`GAS_WARMUP` periods sampled at every
+  period's end, per species: granular temperature, density profile along z, compartment
+  flux per grain; grain-grain collisions in the period (all pairs; per species pair from the
+  event engine, -1 from the soft engine, which does not count them per species).
 
 A record is trusted only if it is this run's: it holds the run's identity (JSON of kind,
 parameters, seed and periods: container, grains, engine and engine options are parameters),
@@ -84,7 +90,7 @@ class RunSpec:
 
     Attributes
     ----------
-    kind : {"cell", "gas", "onset"}
+    kind : {"cell", "gas", "mixture_gas", "onset"}
     parameters : tuple of (str, value)
         SI parameters of :meth:`edmd.Simulation.from_parameters` (``n_grains`` included; the
         container, grains, engine and its options, initial fillings).
@@ -124,7 +130,14 @@ class RunSpec:
         of a record is its identity)."""
         p = self.params
         parts = [self.kind] + ([self.engine] if self.engine != "event" else [])
-        parts += [f"eps={p.get('restitution', 0.9):g}", f"mu={p.get('friction', 0.0):g}"]
+        if "species" in p:          # a mixture: each species' count, radius [mm], density, eps
+            species = [dict(g) for g in p["species"]]
+            parts.append("+".join(f"{g['n_grains']}r{g['radius'] * 1e3:g}mm" for g in species))
+            for key, short, absent in (("density", "rho", 2500.0), ("restitution", "eps", 0.9)):
+                parts.append(f"{short}=" + "+".join(f"{g.get(key, absent):g}" for g in species))
+            parts += [f"eps{i}{j}={v:g}" for i, j, v in p.get("pair_restitution", ())]
+        else:
+            parts += [f"eps={p.get('restitution', 0.9):g}", f"mu={p.get('friction', 0.0):g}"]
         for key, short in (("tangential_restitution", "beta0"), ("wall_restitution", "epsw"),
                            ("tc", "tc")):
             if p.get(key) is not None:
@@ -145,7 +158,8 @@ class RunSpec:
         """JSON of the sampling constants that shape this kind's record (phases, bins,
         blocks); stored in the record, and a record of another layout is not read."""
         constants = {"onset": {"phases": PHASES, "profile_bins": PROFILE_BINS, "ke_block": KE_BLOCK},
-                     "gas": {"warmup": GAS_WARMUP, "block": GAS_BLOCK, "bins": GAS_BINS}}
+                     "gas": {"warmup": GAS_WARMUP, "block": GAS_BLOCK, "bins": GAS_BINS},
+                     "mixture_gas": {"warmup": GAS_WARMUP, "bins": GAS_BINS}}
         return json.dumps(constants.get(self.kind, {}), sort_keys=True)
 
     @property
@@ -404,6 +418,50 @@ def _gas_run(run: RunSpec, path: Path) -> None:
     _save_record(path, run, {"cpu_s": time.process_time() - c0}, out)
 
 
+def mixture_of_parameters(params: dict):
+    """The :class:`edmd.Mixture` of a ``mixture_gas`` run's parameters (``species``,
+    ``pair_restitution``) and the remaining parameters (``n_grains`` dropped)."""
+    import edmd
+    params = dict(params)
+    species = [edmd.Grains(**dict(g)) for g in params.pop("species")]
+    pairs = {(int(i), int(j)): float(v) for i, j, v in params.pop("pair_restitution", ())}
+    params.pop("n_grains")
+    return edmd.Mixture(species, pair_restitution=pairs or None), params
+
+
+def _mixture_gas_run(run: RunSpec, path: Path) -> None:
+    import edmd
+    mix, params = mixture_of_parameters(run.params)
+    sim = edmd.Simulation.from_parameters({**params, "grains": mix}, seed=run.seed)
+    P, S, counts = run.n_periods - GAS_WARMUP, mix.n_species, np.array(mix.counts)
+    half = sim.container.piston_distance / 2
+    bins = np.linspace(-half, half, GAS_BINS + 1)
+    species = mix.species_index
+    out = {"T": np.empty((P, S)), "profile": np.empty((P, S, GAS_BINS), np.float32),
+           "collisions": np.empty(P, np.int64), "species_collisions": np.full((P, S, S), -1, np.int64)}
+    c0 = time.process_time()
+    sim.run(GAS_WARMUP, progress=False)
+    event = run.engine == "event"
+    last = [sim.engine.stats["collisions"], sim.engine.species_collisions if event else None]
+
+    def sample(s, k):
+        out["T"][k - 1] = s.species_temperatures()
+        z = s.positions[:, 2]
+        for a in range(S):
+            out["profile"][k - 1, a] = np.histogram(z[species == a], bins)[0] / counts[a]
+        now = s.engine.stats["collisions"]
+        out["collisions"][k - 1], last[0] = now - last[0], now
+        if event:
+            now = s.engine.species_collisions
+            out["species_collisions"][k - 1], last[1] = now - last[1], now
+
+    r = sim.run(P, callback=sample, progress=False)
+    tr = r.species_transitions                                  # (P, K, K, S)
+    moved = tr.sum(axis=(1, 2)) - np.trace(tr, axis1=1, axis2=2)
+    out["flux"] = moved / counts                                # (P, S) per grain and period
+    _save_record(path, run, {"cpu_s": time.process_time() - c0}, out)
+
+
 def contact_fractions(positions, radius: float) -> tuple[float, float]:
     """Fractions of the grains overlapping at least one and at least two others (soft spheres
     in contact; hard spheres only touch at a collision instant)."""
@@ -413,7 +471,8 @@ def contact_fractions(positions, radius: float) -> tuple[float, float]:
     return float(np.mean(touching >= 1)), float(np.mean(touching >= 2))
 
 
-_WORKERS = {"cell": _cell_run, "gas": _gas_run, "onset": _onset_run}
+_WORKERS = {"cell": _cell_run, "gas": _gas_run, "mixture_gas": _mixture_gas_run,
+            "onset": _onset_run}
 
 
 def _work(run: RunSpec, path: str) -> tuple[str, float]:
@@ -681,5 +740,5 @@ def pack_text(packed: dict) -> str:
 
 __all__ = ["CELL_CHECKPOINT", "GAS_BINS", "KE_BLOCK", "PHASES", "PROFILE_BINS", "RecordStore",
            "RecordTable", "RunSpec", "cell_summary", "checksum", "contact_fractions", "heights",
-           "ks_statistic", "pack_text", "phase_samples", "piston_contacts", "read_checked", "spec",
-           "write_checked"]
+           "ks_statistic", "mixture_of_parameters", "pack_text", "phase_samples", "piston_contacts",
+           "read_checked", "spec", "write_checked"]

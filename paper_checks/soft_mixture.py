@@ -25,7 +25,7 @@ unlike pair 0.85 given as a pair restitution). The false alarms of the criteria 
 on the event engine alone (:func:`false_alarms`): random splits of the ``sizes`` event seeds
 into two disjoint groups of the sizes compared, every criterion applied to each.
 
-The full mode runs 10 soft seeds (``sizes``) and 4 (``materials``) against 96 event seeds
+The full mode runs 10 soft seeds (``sizes``) and 6 (``materials``) against 96 event seeds
 each (a soft run: about 160 s of CPU, an event run 0.1 s); the quick mode (the slow test
 tier) ``sizes`` only, 2 soft seeds of :data:`QUICK_PERIODS` periods against 48 event seeds:
 the same criteria, less power. Splits of those sizes fail some criterion in 1 % (full) and
@@ -50,7 +50,7 @@ VARIANTS = {
                {"n_grains": LARGE, "radius": 1.0e-3, "restitution": 0.9}), (), (10, 2)),
     "materials": (({"n_grains": SMALL, "radius": 0.5e-3, "restitution": 0.95},
                    {"n_grains": LARGE, "radius": 1.0e-3, "density": 1250.0, "restitution": 0.8}),
-                  ((0, 1, 0.85),), (4, 0)),
+                  ((0, 1, 0.85),), (6, 0)),
 }
 EVENT_SEEDS = (96, 48)
 SPECIES = ("small", "large")
@@ -261,8 +261,8 @@ def plot(comparisons: dict):
                 zax.axhline(level, color="k", lw=0.6, ls=":")
             zax.axhline(0, color="k", lw=0.6)
             zax.set_ylim(-4.5, 4.5)
-            zax.set_ylabel("z of the bin", fontsize=8)
-            zax.set_xlabel("z between the pistons' mean positions [mm]", fontsize=8)
+            zax.set_ylabel("z-score of the bin", fontsize=8)
+            zax.set_xlabel("height z between the pistons' mean positions [mm]", fontsize=8)
             zax.tick_params(labelsize=8)
             if v == 0 and i == 0:
                 ax.legend(fontsize=8)

@@ -13,7 +13,7 @@ from paper_checks._records import RecordStore, mixture_of_parameters, spec
 def test_plan_builds_each_variants_mixture_and_engines():
     runs = soft_mixture.plan(quick=False)
     assert {v: {e: len(rs) for e, rs in by.items()} for v, by in runs.items()} == {
-        "sizes": {"soft": 10, "event": 96}, "materials": {"soft": 4, "event": 96}}
+        "sizes": {"soft": 10, "event": 96}, "materials": {"soft": 6, "event": 96}}
     quick = soft_mixture.plan(quick=True)
     assert list(quick) == ["sizes"] and len(quick["sizes"]["soft"]) == 2
     assert {r.n_periods for r in quick["sizes"]["event"]} == {soft_mixture.QUICK_PERIODS}
@@ -23,7 +23,7 @@ def test_plan_builds_each_variants_mixture_and_engines():
     assert mix.species[1].mass / mix.species[0].mass == pytest.approx(4.0)
     assert "n_grains" not in rest and "species" not in rest
     names = {r.name for by in runs.values() for rs in by.values() for r in rs}
-    assert len(names) == 10 + 4 + 2 * 96    # the event runs of the two variants differ by their grains
+    assert len(names) == 10 + 6 + 2 * 96    # the event runs of the two variants differ by their grains
     assert "160r0.5mm+20r1mm_rho=2500+1250_eps=0.95+0.8_eps01=0.85" in runs["materials"]["soft"][0].name
 
 

@@ -25,6 +25,7 @@ LINES = {
     "speed against": r"^\| 4000 \|",
     "partitions 0 to 4 mm thick": r"thickness \| (0 mm|4 mm|thickness at which)",
     "binary mixtures in a box": r"mixture_kinetics \| (elastic|HCS)",
+    "a driven binary mixture": r"soft_mixture \| (sizes|materials): (granular|flux)",
 }
 
 

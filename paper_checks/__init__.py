@@ -7,8 +7,9 @@ CHECKS = ("criterion", "fig1_ks", "fig4_fillings", "fig5_md_diagram", "fig6_flux
           "fig7_iterative", "fig8_theory", "fig9_convergence")
 #: Checks not in ``all``: the calibration map and the soft-sphere cross-check in clusters (hours
 #: of CPU in full mode), the ground experiments under gravity, the partitions' thickness,
-#: the kinetic theory of binary mixtures and the soft engine in a driven mixture (beyond the paper).
+#: the kinetic theory of binary mixtures, the soft engine in a driven mixture and competitive
+#: clustering of a bidisperse gas under gravity (beyond the paper).
 EXTRA_CHECKS = ("calibrate", "soft_clusters", "soft_gas", "ground_eggers", "ground_fountain", "ground_row",
-                "thickness", "mixture_kinetics", "soft_mixture")
+                "thickness", "mixture_kinetics", "soft_mixture", "ground_competitive")
 
 __all__ = ["CHECKS", "EXTRA_CHECKS"]

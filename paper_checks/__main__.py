@@ -19,7 +19,7 @@ from . import CHECKS, EXTRA_CHECKS  # noqa: E402
 from ._common import Check, Context, summary_markdown  # noqa: E402
 
 #: The checks that can report from the runs on record alone (``--cached``).
-CACHED_CHECKS = ("calibrate", "soft_clusters", "thickness", "soft_mixture")
+CACHED_CHECKS = ("calibrate", "soft_clusters", "thickness", "soft_mixture", "ground_competitive")
 
 
 def run_checks(names, ctx: Context, *, echo=print):

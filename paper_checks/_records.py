@@ -52,7 +52,7 @@ import sys
 import time
 import warnings
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -283,8 +283,12 @@ def _cell_run(run: RunSpec, path: Path) -> None:
     import edmd
     from edmd.sweep import SweepTask, run_task
     h5 = path.with_suffix(".h5")
+    parameters = run.parameters
+    if "species" in run.params:                 # a mixture: its Mixture in place of the fields
+        mix, rest = mixture_of_parameters(run.params)
+        parameters = tuple(sorted({**rest, "grains": mix}.items()))
     # a soft-sphere period takes seconds: checkpoints every few periods (an interrupted run resumes)
-    task = SweepTask(parameters=run.parameters, seed=run.seed, n_periods=run.n_periods,
+    task = SweepTask(parameters=parameters, seed=run.seed, n_periods=run.n_periods,
                      path=str(h5), checkpoint_every=CELL_CHECKPOINT.get(run.engine, 50))
     t0 = time.process_time()
     run_task(task)
@@ -292,9 +296,11 @@ def _cell_run(run: RunSpec, path: Path) -> None:
     stats = _stats_of(r.stats)
     stats["cpu_s_this_call"] = time.process_time() - t0
     counts = np.int16 if run.n_grains <= np.iinfo(np.int16).max else np.int32
-    write_checked(path, run.identity(), {"fillings": r.fillings.astype(counts),
-                                         "transitions": r.transitions.astype(counts)}, stats,
-                  layout=run.layout())
+    arrays = {"fillings": r.fillings.astype(counts), "transitions": r.transitions.astype(counts)}
+    if r.n_species > 1:
+        arrays.update(species_fillings=r.species_fillings.astype(counts),
+                      species_transitions=r.species_transitions.astype(counts))
+    write_checked(path, run.identity(), arrays, stats, layout=run.layout())
     h5.unlink()
 
 
@@ -418,15 +424,31 @@ def _gas_run(run: RunSpec, path: Path) -> None:
     _save_record(path, run, {"cpu_s": time.process_time() - c0}, out)
 
 
+def mixture_parameters(mix) -> dict:
+    """The parameters of :class:`edmd.Mixture` ``mix`` as plain values for a :class:`RunSpec`:
+    ``species`` (each species' :class:`edmd.Grains` fields), each pair table given (rows i, j,
+    value) and ``n_grains``; :func:`mixture_of_parameters` reads them back."""
+    from edmd.params import PAIR_TABLES
+    out = {"species": tuple(tuple(sorted(asdict(g).items())) for g in mix.species),
+           "n_grains": mix.n_grains}
+    for keyword in PAIR_TABLES.values():
+        if getattr(mix, keyword):
+            out[keyword] = tuple((i, j, float(v)) for (i, j), v in sorted(getattr(mix, keyword).items()))
+    return out
+
+
 def mixture_of_parameters(params: dict):
-    """The :class:`edmd.Mixture` of a ``mixture_gas`` run's parameters (``species``,
-    ``pair_restitution``) and the remaining parameters (``n_grains`` dropped)."""
+    """The :class:`edmd.Mixture` of a run's parameters (``species`` and the pair tables, as
+    :func:`mixture_parameters` writes them) and the remaining parameters (``n_grains``
+    dropped)."""
     import edmd
+    from edmd.params import PAIR_TABLES
     params = dict(params)
     species = [edmd.Grains(**dict(g)) for g in params.pop("species")]
-    pairs = {(int(i), int(j)): float(v) for i, j, v in params.pop("pair_restitution", ())}
+    tables = {keyword: {(int(i), int(j)): float(v) for i, j, v in params.pop(keyword, ())} or None
+              for keyword in PAIR_TABLES.values()}
     params.pop("n_grains")
-    return edmd.Mixture(species, pair_restitution=pairs or None), params
+    return edmd.Mixture(species, **tables), params
 
 
 def _mixture_gas_run(run: RunSpec, path: Path) -> None:

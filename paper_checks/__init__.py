@@ -10,6 +10,7 @@ CHECKS = ("criterion", "fig1_ks", "fig4_fillings", "fig5_md_diagram", "fig6_flux
 #: the kinetic theory of binary mixtures, the soft engine in a driven mixture and competitive
 #: clustering of a bidisperse gas under gravity (beyond the paper).
 EXTRA_CHECKS = ("calibrate", "soft_clusters", "soft_gas", "ground_eggers", "ground_fountain", "ground_row",
-                "thickness", "mixture_kinetics", "soft_mixture", "ground_competitive")
+                "thickness", "mixture_kinetics", "soft_mixture", "ground_competitive",
+                "mixture_cell")
 
 __all__ = ["CHECKS", "EXTRA_CHECKS"]

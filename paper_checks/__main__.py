@@ -19,7 +19,8 @@ from . import CHECKS, EXTRA_CHECKS  # noqa: E402
 from ._common import Check, Context, summary_markdown  # noqa: E402
 
 #: The checks that can report from the runs on record alone (``--cached``).
-CACHED_CHECKS = ("calibrate", "soft_clusters", "thickness", "soft_mixture", "ground_competitive")
+CACHED_CHECKS = ("calibrate", "soft_clusters", "thickness", "soft_mixture", "ground_competitive",
+                 "mixture_cell")
 
 
 def run_checks(names, ctx: Context, *, echo=print):

@@ -73,6 +73,9 @@ GAS_WARMUP, GAS_BLOCK, GAS_BINS = 5, 5, 10
 ONSET_CHECKPOINT = 10
 #: Periods between the checkpoints of a cell run's HDF5 file: event-driven, soft spheres.
 CELL_CHECKPOINT = {"event": 50, "soft": 5}
+#: The mixture cell runs: periods between the position snapshots, bins of each species' profile
+#: along z between the pistons' mean positions (averaged over the snapshots of the last third).
+MIXTURE_SNAPSHOT, MIXTURE_BINS = 25, 10
 #: Relative cost of a soft-sphere run against an event-driven one (load balancing only).
 SOFT_COST = 400.0
 #: Format of the record tables (a table of another format is not read).
@@ -90,7 +93,7 @@ class RunSpec:
 
     Attributes
     ----------
-    kind : {"cell", "gas", "mixture_gas", "onset"}
+    kind : {"cell", "mixture_cell", "gas", "mixture_gas", "onset"}
     parameters : tuple of (str, value)
         SI parameters of :meth:`edmd.Simulation.from_parameters` (``n_grains`` included; the
         container, grains, engine and its options, initial fillings).
@@ -159,7 +162,8 @@ class RunSpec:
         blocks); stored in the record, and a record of another layout is not read."""
         constants = {"onset": {"phases": PHASES, "profile_bins": PROFILE_BINS, "ke_block": KE_BLOCK},
                      "gas": {"warmup": GAS_WARMUP, "block": GAS_BLOCK, "bins": GAS_BINS},
-                     "mixture_gas": {"warmup": GAS_WARMUP, "bins": GAS_BINS}}
+                     "mixture_gas": {"warmup": GAS_WARMUP, "bins": GAS_BINS},
+                     "mixture_cell": {"snapshot_every": MIXTURE_SNAPSHOT, "bins": MIXTURE_BINS}}
         return json.dumps(constants.get(self.kind, {}), sort_keys=True)
 
     @property
@@ -287,9 +291,11 @@ def _cell_run(run: RunSpec, path: Path) -> None:
     if "species" in run.params:                 # a mixture: its Mixture in place of the fields
         mix, rest = mixture_of_parameters(run.params)
         parameters = tuple(sorted({**rest, "grains": mix}.items()))
+    profile = run.kind == "mixture_cell"
     # a soft-sphere period takes seconds: checkpoints every few periods (an interrupted run resumes)
     task = SweepTask(parameters=parameters, seed=run.seed, n_periods=run.n_periods,
-                     path=str(h5), checkpoint_every=CELL_CHECKPOINT.get(run.engine, 50))
+                     path=str(h5), checkpoint_every=CELL_CHECKPOINT.get(run.engine, 50),
+                     snapshot_every=MIXTURE_SNAPSHOT if profile else 0)
     t0 = time.process_time()
     run_task(task)
     r = edmd.load(h5)
@@ -300,8 +306,27 @@ def _cell_run(run: RunSpec, path: Path) -> None:
     if r.n_species > 1:
         arrays.update(species_fillings=r.species_fillings.astype(counts),
                       species_transitions=r.species_transitions.astype(counts))
+    if profile:
+        arrays["species_profile"] = species_profile(h5, run.n_periods)
     write_checked(path, run.identity(), arrays, stats, layout=run.layout())
     h5.unlink()
+
+
+def species_profile(h5, n_periods: int) -> np.ndarray:
+    """(species, MIXTURE_BINS) share of each species' grains per bin of z between the pistons'
+    mean positions, averaged over the run file's snapshots in the last third of its periods."""
+    from edmd.files import read_run_file
+    rf = read_run_file(h5)
+    snaps = rf.snapshots
+    late = snaps.step >= n_periods - n_periods // 3
+    species = rf.grains.species_index
+    half = rf.container.piston_distance / 2
+    edges = np.linspace(-half, half, MIXTURE_BINS + 1)
+    z = snaps.position[late][:, :, 2]
+    out = np.empty((rf.grains.n_species, MIXTURE_BINS))
+    for a in range(rf.grains.n_species):
+        out[a] = np.histogram(z[:, species == a], edges)[0] / z[:, species == a].size
+    return out
 
 
 def _onset_run(run: RunSpec, path: Path) -> None:
@@ -493,7 +518,7 @@ def contact_fractions(positions, radius: float) -> tuple[float, float]:
     return float(np.mean(touching >= 1)), float(np.mean(touching >= 2))
 
 
-_WORKERS = {"cell": _cell_run, "gas": _gas_run, "mixture_gas": _mixture_gas_run,
+_WORKERS = {"cell": _cell_run, "mixture_cell": _cell_run, "gas": _gas_run, "mixture_gas": _mixture_gas_run,
             "onset": _onset_run}
 
 

@@ -1,0 +1,261 @@
+"""mixture_cell: a binary mixture in the paper's four-compartment cell: does the trap sort?
+
+Published: nothing. The microgravity campaigns filled their cells to 3-17 % by volume with
+binary mixtures (Opsomer et al., npj Microgravity 3, 1 (2017), one compartment), and no
+compartmentalised binary mixture in microgravity is reported (docs/literature_mixtures.md):
+every number here is a prediction, for a parabolic-flight cell to test.
+
+Setup: the paper's cell (``edmd.SpaceGrainsCell``) with ``edmd.Grains.paper``'s material, small
+grains R = 0.5 mm and large ones R = 1 mm in equal volumes (N_s = 8 N_l), filling
+:data:`FRACTIONS` of the cell's volume; uniform starts, seeds 1-3, :data:`PERIODS` periods.
+
+Measured in MD, per fraction (means over seeds with their standard errors):
+1. each species' regime over the last 50 periods (``regime`` of its own shares);
+2. the composition: the large grains' share of the grains in the fullest compartment against
+   in the three others (a sorting trap makes them differ);
+3. each species' mobility: the grains of the species that change compartment per grain and
+   period, over the last third;
+4. the layering: each species' share in the middle 40 % of the gap between the pistons, from
+   position snapshots every 25 periods over the last third (``species_profile``);
+5. the time to trap: the first period where one compartment holds 0.4 of the small grains.
+
+The model: ``reduced.EggersMixtureFlux`` fitted to the outflows of every run pooled (after the
+first :data:`SETTLE` periods), the flux matrix C measured from the runs' transitions
+(symmetrised as for one species), and the two-species iterative model (binomial,
+:data:`REALISATIONS` realisations) from the uniform start for MD's periods, read the same way.
+
+Criteria, fixed before the full runs: the model gives the small grains' majority regime of MD at
+no fewer than all but one of the fractions; every other row is INFO (a prediction). The quick
+mode (slow tier): 2 and 5 %, one seed, 60 periods, every row INFO.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._common import PAPER_CELL, SIDE_PAIRS, TRAP_SHARE, Check, Context, fmt, regime, verdict
+from ._records import MIXTURE_BINS, RecordStore, mixture_parameters, spec
+
+SMALL, LARGE = 0.5e-3, 1.0e-3
+#: Filled fractions of the cell's volume (the small and the large grains half each).
+FRACTIONS = (0.02, 0.03, 0.05, 0.08)
+SEEDS, PERIODS = (1, 2, 3), 1200
+QUICK = {"fractions": (0.02, 0.05), "seeds": (1,), "periods": 60}
+#: Periods left out of the flux fit (the start's relaxation).
+SETTLE = 20
+REALISATIONS = 100
+#: The middle of the gap: bins of the species profile (of MIXTURE_BINS) counted as the middle 40 %.
+MIDDLE = slice(3, 7)
+
+
+def counts(fraction: float) -> tuple[int, int]:
+    """(N_s, N_l) filling ``fraction`` of the cell's volume, half by each species."""
+    import edmd
+    cell = edmd.SpaceGrainsCell()
+    half = fraction * cell.max_volume / 2
+    return tuple(round(half / (4 / 3 * math.pi * r ** 3)) for r in (SMALL, LARGE))
+
+
+def plan(ctx: Context) -> list:
+    """The runs: (fraction, seed, RunSpec)."""
+    import edmd
+    q = QUICK if ctx.quick else {"fractions": FRACTIONS, "seeds": SEEDS, "periods": PERIODS}
+    out = []
+    for phi in q["fractions"]:
+        ns, nl = counts(phi)
+        mix = edmd.Mixture([edmd.Grains(n_grains=ns, radius=SMALL, **ctx.grains),
+                            edmd.Grains(n_grains=nl, radius=LARGE, **ctx.grains)])
+        params = {**PAPER_CELL, **mixture_parameters(mix)}
+        out += [(phi, s, spec("mixture_cell", params, s, q["periods"])) for s in q["seeds"]]
+    return out
+
+
+def species_shares(species_fillings, last: int = 50) -> np.ndarray:
+    """(K, S) shares of each species per compartment, averaged over the last ``last`` periods."""
+    f = np.asarray(species_fillings, dtype=float)
+    tail = f[-min(last, len(f)):].mean(axis=0)
+    return tail / f[0].sum(axis=0)
+
+
+def composition(species_fillings, last: int = 50) -> tuple[float, float]:
+    """The large grains' share of the grains (by number) in the fullest compartment and in the
+    others, over the last ``last`` periods."""
+    tail = np.asarray(species_fillings, dtype=float)[-min(last, len(species_fillings)):].mean(axis=0)
+    full = int(np.argmax(tail.sum(axis=1)))
+    rest = np.delete(tail, full, axis=0).sum(axis=0)
+    return float(tail[full, 1] / tail[full].sum()), float(rest[1] / rest.sum())
+
+
+def mobility(species_fillings, species_transitions) -> np.ndarray:
+    """(S,) grains of each species changing compartment per grain and period, last third."""
+    tr = np.asarray(species_transitions, dtype=float)
+    tr = tr[-max(1, len(tr) // 3):]
+    moved = tr.sum(axis=(1, 2)) - np.einsum("tkks->ts", tr)
+    return moved.mean(axis=0) / np.asarray(species_fillings[0], float).sum(axis=0)
+
+
+def trap_period(species_fillings, species: int = 0) -> float:
+    """The first period where one compartment holds TRAP_SHARE of the species (nan: never)."""
+    f = np.asarray(species_fillings, dtype=float)[:, :, species]
+    hit = np.flatnonzero(f.max(axis=1) >= TRAP_SHARE * f[0].sum())
+    return float(hit[0]) if hit.size else math.nan
+
+
+def measure(rec) -> dict:
+    """The measures of one run (a mixture_cell record) or one model realisation (with
+    ``species_fillings`` and ``species_transitions``; ``species_profile`` if recorded)."""
+    sf, st = rec["species_fillings"], rec["species_transitions"]
+    shares = species_shares(sf)
+    out = {"regimes": [regime(shares[:, s]) for s in range(shares.shape[1])],
+           "composition": composition(sf), "mobility": mobility(sf, st),
+           "trap": trap_period(sf), "shares": np.sort(shares, axis=0)[::-1]}
+    if "species_profile" in rec:
+        out["profile"] = np.asarray(rec["species_profile"])
+        out["middle"] = out["profile"][:, MIDDLE].sum(axis=1)
+    return out
+
+
+def majority(values) -> str:
+    """The most frequent value (the first of the most frequent in order)."""
+    values = list(values)
+    return max(values, key=values.count)
+
+
+def mean_err(values) -> tuple[float, float]:
+    """Mean and standard error (0 for a single value) over runs."""
+    v = np.asarray(values, dtype=float)
+    return float(v.mean()), float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) > 1 else 0.0
+
+
+def fit_model(records, periods: int):
+    """(flux, errors, chi2, C) of the two-species model from every record pooled."""
+    import reduced
+    skip = min(SETTLE, periods // 3)
+    obs = reduced.species_outflows([r["species_fillings"][skip:] for r in records],
+                                   [r["species_transitions"][skip:] for r in records])
+    edges = [np.linspace(0, obs.n[:, s].max() + 1, 13) for s in range(obs.n.shape[1])]
+    F, err, chi2 = reduced.fit_eggers_mixture_flux(obs, edges, min_count=10)
+    C = np.asarray(reduced.estimate_flux_matrix([r["transitions"] for r in records]))
+    side = np.mean([C[i, j] for a, b in SIDE_PAIRS for i, j in ((a, b), (b, a))])
+    C = reduced.lattice_flux_matrix((2, 2), side=float(side), diagonal=float(1 - 2 * side))
+    return F, err, chi2, C
+
+
+def model_runs(F, C, start, periods: int, seed: int = 1) -> list[dict]:
+    """The iterative model's realisations from ``start`` (K, S) as records."""
+    import reduced
+    fill, trans = reduced.species_iterate(F, C, np.stack([np.asarray(start, float)] * REALISATIONS),
+                                          periods, noise="binomial", seed=seed, transitions=True)
+    return [{"species_fillings": f, "species_transitions": t} for f, t in zip(fill, trans)]
+
+
+def run(ctx: Context) -> list[Check]:
+    runs = plan(ctx)
+    store = ctx.cache.setdefault("mixture_cell_store", RecordStore(
+        ctx.run_dir("mixture_cell"), table=ctx.table_path("mixture_cell"),
+        use_table=not ctx.regenerate))
+    failed = {} if ctx.cached else store.compute([r[2] for r in runs], jobs=ctx.jobs,
+                                                  label="mixture_cell")["failed"]
+    found = [(phi, s, rec) for phi, s, r in runs if (rec := store.get(r)) is not None]
+    rows = [Check("mixture_cell", "runs on record", len(found), len(runs), "all",
+                  "PASS" if len(found) == len(runs) else "FAIL",
+                  note="; ".join(f"{k}: {v}" for k, v in failed.items()))]
+    if not found:
+        return rows
+    periods = len(found[0][2]["species_fillings"]) - 1
+    F, err, chi2, C = fit_model([rec for *_, rec in found], periods)
+    rows.append(Check("mixture_cell", "the two-species flux fitted to every run (a, b, w_l)",
+                      (tuple(F.a), tuple(F.b), F.w[1]), "NOT FOUND (no published cell)",
+                      "fit", "INFO", note=f"+- a {fmt(tuple(err['a']))}, b {fmt(tuple(err['b']))}, "
+                      f"w_l {err['weights'][1]:.2g}; chi2/dof {chi2:.2f}; C side share "
+                      f"{C[0, 1] / -C[0, 0]:.3f}"))
+    info = ctx.quick
+    cases, agree = {}, []
+    for phi in sorted({phi for phi, *_ in found}):
+        md = [measure(rec) for p, _s, rec in found if p == phi]
+        ns, nl = counts(phi)
+        start = np.array([[ns / 4, nl / 4]] * 4)
+        model = [measure(r) for r in model_runs(F, C, np.rint(start), periods)]
+        cases[phi] = {"md": md, "model": model}
+        tag = f"phi = {100 * phi:g} % ({ns} + {nl})"
+        md_small, model_small = majority(m["regimes"][0] for m in md), majority(m["regimes"][0] for m in model)
+        agree.append(md_small == model_small)
+        rows.append(Check("mixture_cell", f"{tag}: regime of the small, of the large grains (MD seeds)",
+                          "; ".join(f"{a} / {b}" for a, b in (m["regimes"] for m in md)),
+                          "NOT FOUND (a prediction)", "last 50 periods", "INFO",
+                          note=f"model: small {model_small}, large "
+                          f"{majority(m['regimes'][1] for m in model)} (majority of {REALISATIONS})"))
+        trap_md = [m["composition"][0] for m in md]
+        rest_md = [m["composition"][1] for m in md]
+        rows.append(Check("mixture_cell", f"{tag}: large grains' share in the fullest compartment, "
+                          "in the others", (mean_err(trap_md), mean_err(rest_md)),
+                          f"{nl / (ns + nl):.3f} overall", "mean +- standard error over seeds", "INFO",
+                          note="model: " + fmt((float(np.mean([m["composition"][0] for m in model])),
+                                                float(np.mean([m["composition"][1] for m in model]))))))
+        mob = np.array([m["mobility"] for m in md])
+        rows.append(Check("mixture_cell", f"{tag}: grains changing compartment per grain and period, "
+                          "small and large (last third)", tuple(mob.mean(axis=0)),
+                          "NOT FOUND", "mean over seeds", "INFO",
+                          note="model: " + fmt(tuple(np.mean([m["mobility"] for m in model], axis=0)))))
+        middle = np.array([m["middle"] for m in md])
+        rows.append(Check("mixture_cell", f"{tag}: share in the middle 40 % between the pistons, small "
+                          "and large", tuple(middle.mean(axis=0)), "0.4 each if unlayered",
+                          "mean over seeds (snapshots of the last third)", "INFO"))
+        traps = [m["trap"] for m in md]
+        rows.append(Check("mixture_cell", f"{tag}: first period with {TRAP_SHARE} of the small grains "
+                          "in one compartment", tuple(traps), "NOT FOUND", "per seed (nan: never)",
+                          "INFO", note="model median " + fmt(float(np.nanmedian(
+                              [m["trap"] for m in model])) if any(np.isfinite(
+                                  [m["trap"] for m in model])) else math.nan)))
+    rows.append(Check("mixture_cell", "fractions where the model gives MD's regime of the small grains",
+                      f"{sum(agree)} of {len(agree)}", f">= {len(agree) - 1}",
+                      "criterion fixed before the runs",
+                      "INFO" if info else verdict(sum(agree) >= len(agree) - 1)))
+    ctx.save(plot(cases, periods), "mixture_cell")
+    return rows
+
+
+def plot(cases: dict, periods: int):
+    """Each species' sorted shares against the filled fraction (MD seeds, model), the large
+    grains' share in the fullest compartment against in the others, and each species' profile
+    between the pistons at the largest fraction; returns the Figure."""
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 4, figsize=(17, 3.8), layout="constrained")
+    phis = sorted(cases)
+    x = [100 * p for p in phis]
+    for s, (ax, name) in enumerate(zip(axes[:2], ("small (R 0.5 mm)", "large (R 1 mm)"))):
+        for k in range(4):
+            md = [[m["shares"][k, s] for m in cases[p]["md"]] for p in phis]
+            for xi, vals in zip(x, md):
+                ax.plot([xi] * len(vals), vals, "o", color=f"C{k}", ms=4, alpha=0.7,
+                        label=f"MD, {k + 1}. fullest" if xi == x[0] else None)
+            ax.plot(x, [np.mean([m["shares"][k, s] for m in cases[p]["model"]]) for p in phis],
+                    "--", color=f"C{k}", lw=1)
+        ax.set_ylim(0, 1)
+        ax.set_xlabel("filled fraction of the cell [%]")
+        ax.set_ylabel(f"share of the {name.split()[0]} grains")
+        ax.set_title(f"{name}: MD (dots), model (dashed)", fontsize="small")
+        ax.legend(fontsize="x-small")
+    ax = axes[2]
+    for j, (label, marker) in enumerate((("fullest compartment", "o"), ("the others", "s"))):
+        vals = [mean_err([m["composition"][j] for m in cases[p]["md"]]) for p in phis]
+        ax.errorbar(x, [v[0] for v in vals], [v[1] for v in vals], fmt=marker + "-",
+                    label=f"MD, {label}", capsize=3)
+        ax.plot(x, [np.mean([m["composition"][j] for m in cases[p]["model"]]) for p in phis],
+                marker + "--", mfc="none", color=f"C{j}", label=f"model, {label}")
+    ax.set_xlabel("filled fraction of the cell [%]")
+    ax.set_ylabel("large grains' share by number")
+    ax.set_title(f"does the trap sort? (last 50 of {periods} periods)", fontsize="small")
+    ax.legend(fontsize="x-small")
+    ax = axes[3]
+    top = phis[-1]
+    z = (np.arange(MIXTURE_BINS) + 0.5) / MIXTURE_BINS
+    profile = np.mean([m["profile"] for m in cases[top]["md"]], axis=0)
+    for s, name in enumerate(("small", "large")):
+        ax.plot(z, profile[s], "o-", label=f"{name} ({profile[s, MIDDLE].sum():.2f} in the middle 40 %)")
+    ax.set_xlabel("height between the pistons (0 to 1)")
+    ax.set_ylabel("share of the species per bin")
+    ax.set_title(f"profiles at {100 * top:g} % (MD, last third)", fontsize="small")
+    ax.legend(fontsize="x-small")
+    return fig

@@ -49,11 +49,11 @@ REALISATIONS = 100
 MIDDLE = slice(3, 7)
 
 
-def counts(fraction: float) -> tuple[int, int]:
-    """(N_s, N_l) filling ``fraction`` of the cell's volume, half by each species."""
+def counts(fraction: float, volume: float | None = None) -> tuple[int, int]:
+    """(N_s, N_l) filling ``fraction`` of ``volume`` [m^3] (default: the paper's cell's, between
+    the pistons at their widest), half by each species."""
     import edmd
-    cell = edmd.SpaceGrainsCell()
-    half = fraction * cell.max_volume / 2
+    half = fraction * (edmd.SpaceGrainsCell().max_volume if volume is None else volume) / 2
     return tuple(round(half / (4 / 3 * math.pi * r ** 3)) for r in (SMALL, LARGE))
 
 

@@ -1,5 +1,6 @@
-"""The paper check ``mixture_cell``: a binary mixture in the paper's cell. Its measures here;
-its quick mode in the slow tier (the full mode's numbers: docs/mixture_cell/summary_mixture_cell.md)."""
+"""The paper checks ``mixture_cell`` (a binary mixture in the paper's cell) and
+``mixture_segregation`` (one compartment, Opsomer et al. 2017). Their measures here;
+their quick modes in the slow tier (the full modes' numbers: docs/mixture_cell/)."""
 import math
 
 import numpy as np
@@ -59,3 +60,22 @@ def test_quick_check(tmp_path):
     layers = [r.ours for r in rows if "middle 40 %" in r.quantity]
     assert len(layers) == 2 and all(0 <= v <= 1 for pair in layers for v in pair)
     assert (tmp_path / "mixture_cell.png").stat().st_size > 0
+
+
+def test_segregation_indices_of_a_core_of_large_grains():
+    from paper_checks import mixture_segregation as ms
+    profile = np.full((2, MIXTURE_BINS), 1 / MIXTURE_BINS)
+    assert ms.indices(profile, [80, 10]) == pytest.approx((0.4, 0.0))      # mixed and uniform
+    profile[1] = 0.0
+    profile[1, 4:6] = 0.5                                                 # the large in the core
+    cluster, segregation = ms.indices(profile, [80, 10])
+    assert segregation == pytest.approx(0.6) and cluster == pytest.approx((80 * 0.4 + 10) / 90)
+
+
+@pytest.mark.slow
+def test_quick_segregation_check(tmp_path):
+    from paper_checks import mixture_segregation as ms
+    rows = ms.run(Context(out=tmp_path, quick=True, jobs=1))
+    assert rows[0].passed and rows[0].ours == 2
+    assert all(r.status in ("PASS", "INFO") for r in rows)
+    assert (tmp_path / "mixture_segregation.png").stat().st_size > 0

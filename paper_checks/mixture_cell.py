@@ -7,7 +7,8 @@ every number here is a prediction, for a parabolic-flight cell to test.
 
 Setup: the paper's cell (``edmd.SpaceGrainsCell``) with ``edmd.Grains.paper``'s material, small
 grains R = 0.5 mm and large ones R = 1 mm in equal volumes (N_s = 8 N_l), filling
-:data:`FRACTIONS` of the cell's volume; uniform starts, seeds 1-3, :data:`PERIODS` periods.
+:data:`FRACTIONS` of the volume between the pistons at their mean positions; uniform
+starts, seeds 1-3, :data:`PERIODS` periods.
 
 Measured in MD, per fraction (means over seeds with their standard errors):
 1. each species' regime over the last 50 periods (``regime`` of its own shares);
@@ -39,7 +40,7 @@ from ._records import MIXTURE_BINS, RecordStore, mixture_parameters, spec
 
 SMALL, LARGE = 0.5e-3, 1.0e-3
 #: Filled fractions of the cell's volume (the small and the large grains half each).
-FRACTIONS = (0.02, 0.03, 0.05, 0.08)
+FRACTIONS = (0.02, 0.03, 0.05, 0.08, 0.1)
 SEEDS, PERIODS = (1, 2, 3), 1200
 QUICK = {"fractions": (0.02, 0.05), "seeds": (1,), "periods": 60}
 #: Periods left out of the flux fit (the start's relaxation).
@@ -49,11 +50,17 @@ REALISATIONS = 100
 MIDDLE = slice(3, 7)
 
 
-def counts(fraction: float, volume: float | None = None) -> tuple[int, int]:
-    """(N_s, N_l) filling ``fraction`` of ``volume`` [m^3] (default: the paper's cell's, between
-    the pistons at their widest), half by each species."""
+def mean_volume(cell) -> float:
+    """The free volume [m^3] between the pistons at their mean positions (the "cell volume" V
+    of phi = pi (N_s d_s^3 + N_l d_l^3) / (6 V), Opsomer et al. 2017)."""
+    return (cell.max_volume + cell.min_volume) / 2
+
+
+def counts(fraction: float, cell=None) -> tuple[int, int]:
+    """(N_s, N_l) filling ``fraction`` of the :func:`mean_volume` of ``cell`` (default the
+    paper's), half by each species."""
     import edmd
-    half = fraction * (edmd.SpaceGrainsCell().max_volume if volume is None else volume) / 2
+    half = fraction * mean_volume(edmd.SpaceGrainsCell() if cell is None else cell) / 2
     return tuple(round(half / (4 / 3 * math.pi * r ** 3)) for r in (SMALL, LARGE))
 
 

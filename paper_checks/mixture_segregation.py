@@ -9,8 +9,8 @@ be read (NOT FOUND): the form is compared and our numbers are given for theirs.
 Setup: one compartment of the criterion (SPEC section 4: Lambda = 15 mm, L = 25 mm, A = 5 mm,
 10 Hz, no partition), ``edmd.Grains.paper``'s material, small R = 0.5 mm and large R = 1 mm in
 equal volumes, filling :data:`FRACTIONS` of the volume between the pistons at their mean
-positions (phi as Opsomer et al. define it with the cell volume); uniform starts, seeds 1-3, :data:`PERIODS` periods. From
-position snapshots every 25 periods over the last third, each species' profile along z
+positions (phi as Opsomer et al. define it with the cell volume); uniform starts, seeds 1-3,
+:data:`PERIODS` periods. From position snapshots every 25 periods over the last third, each species' profile along z
 (10 bins between the pistons' mean positions):
 
 - the clustering index: the share of all grains in the middle 40 % of the gap (0.4 when

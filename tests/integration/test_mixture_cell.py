@@ -14,7 +14,6 @@ from paper_checks._records import MIXTURE_BINS, RecordStore, mixture_parameters,
 
 def test_counts_fill_the_fraction_half_by_each_species():
     ns, nl = mc.counts(0.05)
-    cell = edmd.SpaceGrainsCell()
     vs, vl = (n * 4 / 3 * math.pi * r ** 3 for n, r in ((ns, mc.SMALL), (nl, mc.LARGE)))
     assert (vs + vl) / (0.03 ** 2 * 0.05) == pytest.approx(0.05, rel=2e-3)   # 30 x 30 x 50 mm
     assert ns == pytest.approx(8 * nl, abs=8)

@@ -200,6 +200,24 @@ def run_cells(ctx: Context, group: str, specs, *, n_periods: int) -> list:
     return [(p, s, store.get(r)) for (p, s), r in zip(specs, runs)]
 
 
+def recorded(ctx: Context, name: str, runs) -> tuple[list, Check]:
+    """The records of the :class:`~paper_checks._records.RunSpec` ``runs`` of check ``name``
+    (computed unless ``--cached``, in ``out/runs/<name>-<mode>``, read from the compact table
+    ``out/<name>-<mode>-records.npz`` when it holds them; ``--pack`` writes that table), in
+    their order (None: not on record), and the check's "runs on record" row."""
+    from ._records import RecordStore, pack_text
+    store = ctx.cache.setdefault(f"{name}_store", RecordStore(
+        ctx.run_dir(name), table=ctx.table_path(name), use_table=not ctx.regenerate))
+    failed = {} if ctx.cached else store.compute(runs, jobs=ctx.jobs, label=name)["failed"]
+    if ctx.pack:
+        print(f"{name}: " + pack_text(store.pack(runs)))
+    records = [store.get(r) for r in runs]
+    found = sum(r is not None for r in records)
+    return records, Check(name, "runs on record", found, len(runs), "all",
+                          "PASS" if found == len(runs) else "FAIL",
+                          note="; ".join(f"{k}: {v}" for k, v in failed.items()))
+
+
 # -- the shared sweep of the paper's cell (fig4, fig5, fig6, eq10, fig7, fig8) -------------------
 
 def paper_sweep_specs(ctx: Context):

@@ -40,8 +40,8 @@ import numpy as np
 from edmd import ShakenBox
 
 from . import _ground as gd
-from ._common import Check, Context, fmt, verdict
-from ._records import RecordStore, mixture_parameters, spec
+from ._common import Check, Context, fmt, recorded, verdict
+from ._records import mixture_parameters, spec
 
 FREQUENCIES = (30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 120.0)
 COMPOSITIONS = ((600, 75), (900, 112))
@@ -137,15 +137,9 @@ def reversal(freqs, shares) -> float:
 
 def run(ctx: Context) -> list[Check]:
     runs = plan(ctx)
-    store = ctx.cache.setdefault("ground_competitive_store", RecordStore(
-        ctx.run_dir("ground_competitive"), table=ctx.table_path("ground_competitive"),
-        use_table=not ctx.regenerate))
-    failed = {} if ctx.cached else store.compute([r[4] for r in runs], jobs=ctx.jobs,
-                                                  label="ground_competitive")["failed"]
-    found = [(f, c, name, s, rec) for f, c, name, s, r in runs if (rec := store.get(r)) is not None]
-    rows = [Check("ground_competitive", "runs on record", len(found), len(runs), "all",
-                  "PASS" if len(found) == len(runs) else "FAIL",
-                  note="; ".join(f"{k}: {v}" for k, v in failed.items()))]
+    records, row = recorded(ctx, "ground_competitive", [r[4] for r in runs])
+    found = [(f, c, name, s, rec) for (f, c, name, s, _r), rec in zip(runs, records) if rec is not None]
+    rows = [row]
     info = ctx.quick
     cases, agree = {}, []
     for (f, comp) in sorted({(f, c) for f, c, *_ in found}):

@@ -35,8 +35,8 @@ import math
 
 import numpy as np
 
-from ._common import PAPER_CELL, SIDE_PAIRS, TRAP_SHARE, Check, Context, fmt, regime, verdict
-from ._records import MIXTURE_BINS, RecordStore, mixture_parameters, spec
+from ._common import PAPER_CELL, SIDE_PAIRS, TRAP_SHARE, Check, Context, fmt, recorded, regime, verdict
+from ._records import MIXTURE_BINS, mixture_parameters, spec
 
 SMALL, LARGE = 0.5e-3, 1.0e-3
 #: Filled fractions of the cell's volume (the small and the large grains half each).
@@ -159,15 +159,9 @@ def model_runs(F, C, start, periods: int, seed: int = 1) -> list[dict]:
 
 def run(ctx: Context) -> list[Check]:
     runs = plan(ctx)
-    store = ctx.cache.setdefault("mixture_cell_store", RecordStore(
-        ctx.run_dir("mixture_cell"), table=ctx.table_path("mixture_cell"),
-        use_table=not ctx.regenerate))
-    failed = {} if ctx.cached else store.compute([r[2] for r in runs], jobs=ctx.jobs,
-                                                  label="mixture_cell")["failed"]
-    found = [(phi, s, rec) for phi, s, r in runs if (rec := store.get(r)) is not None]
-    rows = [Check("mixture_cell", "runs on record", len(found), len(runs), "all",
-                  "PASS" if len(found) == len(runs) else "FAIL",
-                  note="; ".join(f"{k}: {v}" for k, v in failed.items()))]
+    records, row = recorded(ctx, "mixture_cell", [r[2] for r in runs])
+    found = [(phi, s, rec) for (phi, s, _r), rec in zip(runs, records) if rec is not None]
+    rows = [row]
     if not found:
         return rows
     periods = len(found[0][2]["species_fillings"]) - 1

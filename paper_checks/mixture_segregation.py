@@ -16,7 +16,9 @@ positions (phi as Opsomer et al. define it with the cell volume); uniform starts
 - the clustering index: the share of all grains in the middle 40 % of the gap (0.4 when
   uniform);
 - the segregation index: the large grains' share there minus the small grains' (0 when mixed;
-  > 0 with the large in the core, < 0 with them at the pistons).
+  > 0 with the large in the core, < 0 with them at the pistons);
+- the state from the clustering index: a core cluster from 0.6, slabs at the pistons below 0.15
+  (named after the full runs: at 5 % every grain sat at the pistons), a gas between.
 
 Criteria, fixed before the full runs (the published form): the mixture clusters at the largest
 fractions (clustering index >= 0.6, where a uniform gas gives 0.4) and is a gas at the smallest
@@ -30,8 +32,8 @@ import math
 
 import numpy as np
 
-from ._common import ONE_COMPARTMENT, Check, Context, verdict
-from ._records import MIXTURE_BINS, RecordStore, mixture_parameters, spec
+from ._common import ONE_COMPARTMENT, Check, Context, recorded, verdict
+from ._records import MIXTURE_BINS, mixture_parameters, spec
 from .mixture_cell import LARGE, MIDDLE, SMALL, counts, mean_err
 
 FRACTIONS = (0.03, 0.05, 0.08, 0.12, 0.17)
@@ -39,6 +41,16 @@ SEEDS, PERIODS = (1, 2, 3), 600
 QUICK = {"fractions": (0.03, 0.12), "seeds": (1,), "periods": 100}
 #: Clustered from this clustering index (uniform: 0.4); a gas below GAS.
 CLUSTERED, GAS = 0.6, 0.5
+#: Below this clustering index the grains are at the pistons: a slab bouncing between them (the
+#: snapshots, every 25 periods, alternate the parity of the period, so both pistons show).
+AT_PISTONS = 0.15
+
+
+def regime_of(cluster: float) -> str:
+    """The name of a state from its clustering index."""
+    if cluster >= CLUSTERED:
+        return "core cluster"
+    return "slabs at the pistons" if cluster < AT_PISTONS else "gas"
 
 
 def plan(ctx: Context) -> list:
@@ -65,15 +77,9 @@ def indices(profile, counts_) -> tuple[float, float]:
 
 def run(ctx: Context) -> list[Check]:
     runs = plan(ctx)
-    store = ctx.cache.setdefault("mixture_segregation_store", RecordStore(
-        ctx.run_dir("mixture_segregation"), table=ctx.table_path("mixture_segregation"),
-        use_table=not ctx.regenerate))
-    failed = {} if ctx.cached else store.compute([r[2] for r in runs], jobs=ctx.jobs,
-                                                  label="mixture_segregation")["failed"]
-    found = [(phi, s, rec) for phi, s, r in runs if (rec := store.get(r)) is not None]
-    rows = [Check("mixture_segregation", "runs on record", len(found), len(runs), "all",
-                  "PASS" if len(found) == len(runs) else "FAIL",
-                  note="; ".join(f"{k}: {v}" for k, v in failed.items()))]
+    records, row = recorded(ctx, "mixture_segregation", [r[2] for r in runs])
+    found = [(phi, s, rec) for (phi, s, _r), rec in zip(runs, records) if rec is not None]
+    rows = [row]
     if not found:
         return rows
     cases = {}
@@ -90,8 +96,8 @@ def run(ctx: Context) -> list[Check]:
                           (cases[phi]["cluster"], cases[phi]["segregation"]),
                           "gas, clustering, segregation (Opsomer et al. 2017: thresholds NOT FOUND)",
                           "mean +- standard error over seeds", "INFO",
-                          note=f"middle 40 %: small {middle[:, 0].mean():.3f}, large "
-                          f"{middle[:, 1].mean():.3f}"))
+                          note=f"{regime_of(cases[phi]['cluster'][0])}; middle 40 %: small "
+                          f"{middle[:, 0].mean():.3f}, large {middle[:, 1].mean():.3f}"))
     lo, hi = cases[min(cases)], cases[max(cases)]
     info = ctx.quick or len(cases) < 2
     rows.append(Check("mixture_segregation", "clustering index at the smallest and the largest fraction",

@@ -78,3 +78,8 @@ def test_quick_segregation_check(tmp_path):
     assert rows[0].passed and rows[0].ours == 2
     assert all(r.status in ("PASS", "INFO") for r in rows)
     assert (tmp_path / "mixture_segregation.png").stat().st_size > 0
+
+
+def test_segregation_states_by_clustering_index():
+    from paper_checks import mixture_segregation as ms
+    assert [ms.regime_of(c) for c in (0.01, 0.3, 0.7)] == ["slabs at the pistons", "gas", "core cluster"]

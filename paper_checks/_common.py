@@ -200,14 +200,16 @@ def run_cells(ctx: Context, group: str, specs, *, n_periods: int) -> list:
     return [(p, s, store.get(r)) for (p, s), r in zip(specs, runs)]
 
 
-def recorded(ctx: Context, name: str, runs) -> tuple[list, Check]:
+def recorded(ctx: Context, name: str, runs, *, reduce=None) -> tuple[list, Check]:
     """The records of the :class:`~paper_checks._records.RunSpec` ``runs`` of check ``name``
     (computed unless ``--cached``, in ``out/runs/<name>-<mode>``, read from the compact table
     ``out/<name>-<mode>-records.npz`` when it holds them; ``--pack`` writes that table), in
-    their order (None: not on record), and the check's "runs on record" row."""
-    from ._records import RecordStore, pack_text
+    their order (None: not on record), and the check's "runs on record" row. ``reduce``: what
+    the table keeps of a record (:func:`~paper_checks._records.keep_all` by default)."""
+    from ._records import RecordStore, keep_all, pack_text
     store = ctx.cache.setdefault(f"{name}_store", RecordStore(
-        ctx.run_dir(name), table=ctx.table_path(name), use_table=not ctx.regenerate))
+        ctx.run_dir(name), table=ctx.table_path(name), reduce=reduce or keep_all,
+        use_table=not ctx.regenerate))
     failed = {} if ctx.cached else store.compute(runs, jobs=ctx.jobs, label=name)["failed"]
     if ctx.pack:
         print(f"{name}: " + pack_text(store.pack(runs)))

@@ -83,7 +83,7 @@ TABLE_FORMAT = "paper_checks record table 3"
 #: Integer fields a table stores as differences between successive rows (their first row
 #: kept): fillings change by a few grains a period, and differences compress a third better
 #: (integer differences and their cumulative sum are exact, overflow included).
-DELTA_FIELDS = ("fillings",)
+DELTA_FIELDS = ("fillings", "species_fillings")
 
 
 # -- what a run is ------------------------------------------------------------------------------
@@ -639,6 +639,12 @@ def _decode(name: str, value: np.ndarray) -> np.ndarray:
 
 
 # -- the store ------------------------------------------------------------------------------------
+def species_summary(run: RunSpec, rec: dict) -> dict:
+    """The compact form of a mixture's cell record: each species' fillings and transitions
+    (and profile, if recorded) and ``stats``; the totals over species are their sums."""
+    return {k: v for k, v in rec.items() if k not in ("fillings", "transitions")}
+
+
 def keep_all(run: RunSpec, rec: dict) -> dict:
     """The default reduction: the raw record itself."""
     return rec

@@ -41,7 +41,7 @@ from edmd import ShakenBox
 
 from . import _ground as gd
 from ._common import Check, Context, fmt, recorded, verdict
-from ._records import mixture_parameters, spec
+from ._records import mixture_parameters, spec, species_summary
 
 FREQUENCIES = (30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 120.0)
 COMPOSITIONS = ((600, 75), (900, 112))
@@ -137,7 +137,7 @@ def reversal(freqs, shares) -> float:
 
 def run(ctx: Context) -> list[Check]:
     runs = plan(ctx)
-    records, row = recorded(ctx, "ground_competitive", [r[4] for r in runs])
+    records, row = recorded(ctx, "ground_competitive", [r[4] for r in runs], reduce=species_summary)
     found = [(f, c, name, s, rec) for (f, c, name, s, _r), rec in zip(runs, records) if rec is not None]
     rows = [row]
     info = ctx.quick
@@ -158,7 +158,8 @@ def run(ctx: Context) -> list[Check]:
                           "side's share, MD (seeds) and the two-species model",
                           (tuple(md), model), "small side at weak, large side at strong shaking",
                           f"cluster beyond {CLUSTER} / {1 - CLUSTER:.1f}", "INFO",
-                          note=f"MD: {classify(float(np.mean(md)))}, model: {classify(model)} "
+                          note=f"MD: {classify(float(np.mean(md)))} (seeds: "
+                          f"{', '.join(classify(x) for x in md)}), model: {classify(model)} "
                           f"(+- {spread:.2f} over {REALISATIONS}); F: a = {fmt(tuple(F.a))} "
                           f"+- {fmt(tuple(err['a']))}, b = {fmt(tuple(F.b))}, w_l = {F.w[1]:.3g} "
                           f"+- {err['weights'][1]:.2g}, chi2/dof {chi2:.2f}"))
@@ -172,7 +173,10 @@ def run(ctx: Context) -> list[Check]:
                           "to strong shaking", ", ".join(classes),
                           "small side, then large side (Mikkelsen et al. 2002)",
                           "the order of the published reversal",
-                          "INFO" if info else verdict(shown)))
+                          "INFO" if info else verdict(shown, known_difference=True),
+                          note="seeds on the large side: " + ", ".join(
+                              f"{f:g} Hz {sum(classify(x) == 'large side' for x in cases[(f, comp)]['md'])}"
+                              f"/{len(cases[(f, comp)]['md'])}" for f in freqs)))
         r_md, r_model = reversal(freqs, md), reversal(freqs, model)
         step = max(np.diff(freqs)) if len(freqs) > 1 else math.nan
         rows.append(Check("ground_competitive", f"N = {comp[0]} + {comp[1]}: the reversal [Hz], MD "

@@ -36,7 +36,7 @@ import math
 import numpy as np
 
 from ._common import PAPER_CELL, SIDE_PAIRS, TRAP_SHARE, Check, Context, fmt, recorded, regime, verdict
-from ._records import MIXTURE_BINS, mixture_parameters, spec
+from ._records import MIXTURE_BINS, mixture_parameters, spec, species_summary
 
 SMALL, LARGE = 0.5e-3, 1.0e-3
 #: Filled fractions of the cell's volume (the small and the large grains half each).
@@ -143,7 +143,8 @@ def fit_model(records, periods: int):
                                    [r["species_transitions"][skip:] for r in records])
     edges = [np.linspace(0, obs.n[:, s].max() + 1, 13) for s in range(obs.n.shape[1])]
     F, err, chi2 = reduced.fit_eggers_mixture_flux(obs, edges, min_count=10)
-    C = np.asarray(reduced.estimate_flux_matrix([r["transitions"] for r in records]))
+    C = np.asarray(reduced.estimate_flux_matrix([np.asarray(r["species_transitions"]).sum(axis=-1)
+                                                for r in records]))
     side = np.mean([C[i, j] for a, b in SIDE_PAIRS for i, j in ((a, b), (b, a))])
     C = reduced.lattice_flux_matrix((2, 2), side=float(side), diagonal=float(1 - 2 * side))
     return F, err, chi2, C
@@ -159,7 +160,7 @@ def model_runs(F, C, start, periods: int, seed: int = 1) -> list[dict]:
 
 def run(ctx: Context) -> list[Check]:
     runs = plan(ctx)
-    records, row = recorded(ctx, "mixture_cell", [r[2] for r in runs])
+    records, row = recorded(ctx, "mixture_cell", [r[2] for r in runs], reduce=species_summary)
     found = [(phi, s, rec) for (phi, s, _r), rec in zip(runs, records) if rec is not None]
     rows = [row]
     if not found:

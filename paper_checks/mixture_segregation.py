@@ -33,7 +33,7 @@ import math
 import numpy as np
 
 from ._common import ONE_COMPARTMENT, Check, Context, recorded, verdict
-from ._records import MIXTURE_BINS, mixture_parameters, spec
+from ._records import MIXTURE_BINS, mixture_parameters, spec, species_summary
 from .mixture_cell import LARGE, MIDDLE, SMALL, counts, mean_err
 
 FRACTIONS = (0.03, 0.05, 0.08, 0.12, 0.17)
@@ -77,7 +77,7 @@ def indices(profile, counts_) -> tuple[float, float]:
 
 def run(ctx: Context) -> list[Check]:
     runs = plan(ctx)
-    records, row = recorded(ctx, "mixture_segregation", [r[2] for r in runs])
+    records, row = recorded(ctx, "mixture_segregation", [r[2] for r in runs], reduce=species_summary)
     found = [(phi, s, rec) for (phi, s, _r), rec in zip(runs, records) if rec is not None]
     rows = [row]
     if not found:

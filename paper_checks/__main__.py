@@ -20,7 +20,7 @@ from ._common import Check, Context, summary_markdown  # noqa: E402
 
 #: The checks that can report from the runs on record alone (``--cached``).
 CACHED_CHECKS = ("calibrate", "soft_clusters", "thickness", "soft_mixture", "ground_competitive",
-                 "mixture_cell", "mixture_segregation")
+                 "mixture_cell", "mixture_segregation", "ground_clock")
 
 
 def run_checks(names, ctx: Context, *, echo=print):
@@ -80,7 +80,7 @@ def main(argv=None) -> int:
         Grains(n_grains=1, **{**PAPER_GRAINS, **changes})
     except ValueError as exc:
         parser.error(f"--{str(exc).split('=')[0].replace('_', '-')}: {exc}")
-    if changes and args.name in ("calibrate", "soft_gas", "mixture_kinetics"):
+    if changes and args.name in ("calibrate", "soft_gas", "mixture_kinetics", "ground_clock"):
         parser.error(f"{args.name} sets the grain parameters itself: give no grain option")
     ctx = Context(out=Path(args.out), quick=args.quick, jobs=args.jobs, cached=args.cached,
                   grains={**PAPER_GRAINS, **changes}, pack=args.pack, regenerate=args.regenerate)

@@ -31,9 +31,9 @@ def geometry(k: int, amplitude: float, **changes) -> dict:
             **changes}
 
 
-def gamma(amplitude: float) -> float:
-    """Gamma = A omega^2 / g of the box at ``amplitude`` [m]."""
-    return amplitude * (2 * math.pi * BOX["frequency"]) ** 2 / G
+def gamma(amplitude: float, frequency: float = BOX["frequency"]) -> float:
+    """Gamma = A omega^2 / g of the box at ``amplitude`` [m] and ``frequency`` [Hz]."""
+    return amplitude * (2 * math.pi * frequency) ** 2 / G
 
 
 def runs(ctx: Context, group: str, geo: dict, ns, seeds, periods: int) -> list[dict]:

@@ -56,7 +56,7 @@ REALISATIONS = 200
 
 def gamma(frequency: float) -> float:
     """Gamma = A (2 pi f)^2 / g of the box at ``frequency`` [Hz]."""
-    return ShakenBox().amplitude * (2 * math.pi * frequency) ** 2 / gd.G
+    return gd.gamma(ShakenBox().amplitude, frequency)
 
 
 def starts(ns: int, nl: int) -> dict:

@@ -1,0 +1,227 @@
+"""ground_clock: two kinds of grains of one size in Eggers' box: do the compartments oscillate?
+
+Published (Hou, Tu, Liu, Li, Lu, Lai and Chan, PRL 100, 068001 (2008), abstract only:
+docs/literature_mixtures.md section 4): a granular clock in a vertically vibrated
+two-compartment gas of two kinds of grains of the same size, driven by the asymmetric collision
+properties of the two kinds; in experiment and in their flux model the homogeneous state turns
+oscillatory through a Hopf bifurcation. Their grains, numbers, shaking, period and onset could
+not be read (NOT FOUND); Costantini et al. (Physica A 347, 411 (2005)) report populations
+switching back and forth once the mass ratio of the two kinds exceeds a threshold.
+
+Setup, chosen by pilot runs (20 configurations, docs/literature_mixtures.md section 4): Eggers'
+box (``edmd.ShakenBox``, A = 1.25 mm), R = 0.5 mm, frictionless; 600 light lossy grains
+(2500 kg/m^3, eps 0.7) and 300 heavy elastic ones (7800 kg/m^3, steel, eps 0.95), eps 0.7
+between the kinds; f = :data:`FREQUENCIES`, uniform starts, two seeds, :data:`PERIODS`
+periods. The observable is x(t), the heavy grains' share in compartment 1 (its first
+:data:`SKIP` periods left out).
+
+1. MD: the amplitude (standard deviation of x, against the binomial sqrt(1/(4 N_h)) of
+   independent grains), the autocorrelation of x and its first minimum; an oscillation when
+   that minimum is below -:data:`DIP` (a quasi-cycle: noise-driven or a limit cycle), its
+   period twice the lag of the minimum.
+2. The model: ``reduced.EggersMixtureFlux`` fitted at each f to that f's outflows; the
+   restricted Jacobian at the symmetric state (its eigenvalues lambda per period: a complex
+   pair means a focus, a period 2 pi / |Im lambda|, unstable for Re lambda > 0: the Hopf point
+   where Re crosses 0); and the iterative model with binomial noise for MD's periods, read
+   by the same autocorrelation as MD.
+
+Criteria, fixed before the full runs: MD oscillates (the dip) at one frequency at least; where
+it does, the noisy model's period within 30 % of MD's. The Hopf point of the fitted model and
+MD's onset are reported (INFO). The quick mode (slow tier): 40 Hz, one seed, 600 periods,
+every row INFO.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from edmd import ShakenBox
+
+from . import _ground as gd
+from ._common import Check, Context, fmt, recorded, verdict
+from ._records import mixture_parameters, spec, species_summary
+
+FREQUENCIES = (30.0, 35.0, 40.0, 45.0, 50.0, 60.0)
+SEEDS, PERIODS = (1, 2), 6000
+QUICK = {"frequencies": (40.0,), "seeds": (1,), "periods": 600}
+#: (count, density [kg/m^3], restitution) of the light lossy and the heavy elastic kind.
+LIGHT, HEAVY = (600, 2500.0, 0.7), (300, 7800.0, 0.95)
+PAIR_RESTITUTION = 0.7
+RADIUS = 0.5e-3
+SKIP = 200
+#: An oscillation: the autocorrelation of x dips below -DIP.
+DIP = 0.15
+#: Periods left out of the flux fit (the start settles).
+SETTLE = 20
+REALISATIONS = 20
+
+
+def mixture():
+    """The two kinds of grains (light lossy first)."""
+    import edmd
+    return edmd.Mixture([edmd.Grains(n_grains=n, radius=RADIUS, density=rho, restitution=eps)
+                         for n, rho, eps in (LIGHT, HEAVY)],
+                        pair_restitution={(0, 1): PAIR_RESTITUTION})
+
+
+def plan(ctx: Context) -> list:
+    """The runs: (f, seed, RunSpec). The grains are the check's own (no grain options)."""
+    q = QUICK if ctx.quick else {"frequencies": FREQUENCIES, "seeds": SEEDS, "periods": PERIODS}
+    params = mixture_parameters(mixture())
+    return [(f, s, spec("cell", {**gd.geometry(2, ShakenBox().amplitude, frequency=f), **params},
+                        s, q["periods"]))
+            for f in q["frequencies"] for s in q["seeds"]]
+
+
+def heavy_share(species_fillings) -> np.ndarray:
+    """x(t): the heavy grains' share in compartment 1, every period."""
+    f = np.asarray(species_fillings, dtype=float)
+    return f[:, 0, 1] / f[0, :, 1].sum()
+
+
+def autocorrelation(x, max_lag: int) -> np.ndarray:
+    """The autocorrelation of the series x (its mean removed) at lags 0..max_lag."""
+    x = np.asarray(x, dtype=float) - np.mean(x)
+    n = len(x)
+    spec_ = np.fft.rfft(x, 2 * n)
+    ac = np.fft.irfft(spec_ * np.conj(spec_))[:max_lag + 1]
+    return ac / ac[0]
+
+
+def oscillation(x) -> dict:
+    """Amplitude (std), the autocorrelation's first minimum (value, lag) and the period (twice
+    that lag; nan when the minimum is not below -DIP) of a series x."""
+    x = np.asarray(x, dtype=float)
+    ac = autocorrelation(x, len(x) // 3)
+    # the first minimum: the lowest point before the autocorrelation first rises above 0 again
+    neg = np.flatnonzero(ac < 0)
+    if neg.size == 0:
+        return {"amplitude": float(x.std()), "dip": float(ac.min()), "lag": math.nan,
+                "period": math.nan}
+    start = neg[0]
+    back = np.flatnonzero(ac[start:] > 0)
+    end = start + (back[0] if back.size else len(ac) - start)
+    lag = start + int(np.argmin(ac[start:end]))
+    dip = float(ac[lag])
+    return {"amplitude": float(x.std()), "dip": dip, "lag": float(lag),
+            "period": 2.0 * lag if dip < -DIP else math.nan}
+
+
+def fit(records):
+    """(flux, errors, chi2) of the Eggers mixture law fitted to the records' outflows."""
+    import reduced
+    obs = reduced.species_outflows([r["species_fillings"][SETTLE:] for r in records],
+                                   [r["species_transitions"][SETTLE:] for r in records])
+    edges = [np.linspace(0, obs.n[:, s].max() + 1, 13) for s in range(obs.n.shape[1])]
+    return reduced.fit_eggers_mixture_flux(obs, edges, min_count=10)
+
+
+def eigenvalues(F) -> np.ndarray:
+    """The restricted Jacobian's eigenvalues (per period) at the symmetric state."""
+    from reduced.species import species_jacobian
+    half = np.array([[LIGHT[0] / 2, HEAVY[0] / 2]] * 2)
+    return np.linalg.eigvals(species_jacobian(F, gd.flux_matrix(2), half))
+
+
+def model_series(F, periods: int, seed: int = 1) -> list[np.ndarray]:
+    """x(t) of the iterative model with binomial noise from the uniform start."""
+    import reduced
+    start = np.array([[LIGHT[0] / 2, HEAVY[0] / 2]] * 2)
+    runs = reduced.species_iterate(F, gd.flux_matrix(2), np.stack([start] * REALISATIONS),
+                                   periods, noise="binomial", seed=seed)
+    return [heavy_share(r) for r in runs]
+
+
+def hopf(freqs, lams) -> float:
+    """The frequency where the leading complex pair's real part crosses 0 (linear between grid
+    points); nan if none."""
+    lead = [lam[np.argmax(lam.real)] for lam in lams]
+    for k in range(1, len(freqs)):
+        a, b = lead[k - 1], lead[k]
+        if abs(a.imag) > 0 and abs(b.imag) > 0 and (a.real < 0) != (b.real < 0):
+            return float(freqs[k - 1] + (0 - a.real) * (freqs[k] - freqs[k - 1]) / (b.real - a.real))
+    return math.nan
+
+
+def run(ctx: Context) -> list[Check]:
+    runs = plan(ctx)
+    records, row = recorded(ctx, "ground_clock", [r[2] for r in runs], reduce=species_summary)
+    found = [(f, s, rec) for (f, s, _r), rec in zip(runs, records) if rec is not None]
+    rows = [row]
+    if not found:
+        return rows
+    info = ctx.quick
+    binomial = math.sqrt(1 / (4 * HEAVY[0]))
+    cases = {}
+    for f in sorted({f for f, *_ in found}):
+        recs = [rec for ff, _s, rec in found if ff == f]
+        md = [oscillation(heavy_share(r["species_fillings"])[SKIP:]) for r in recs]
+        F, err, chi2 = fit(recs)
+        lam = eigenvalues(F)
+        periods = len(recs[0]["species_fillings"]) - 1
+        model = [oscillation(x[SKIP:]) for x in model_series(F, periods)]
+        cases[f] = {"md": md, "model": model, "lam": lam, "F": F}
+        lead = lam[np.argmax(lam.real)]
+        noisy = {k: [m[k] for m in model] for k in ("amplitude", "dip", "period")}
+        period = np.nanmedian(noisy["period"]) if np.isfinite(noisy["period"]).any() else math.nan
+        rows.append(Check("ground_clock", f"f = {f:g} Hz (Gamma {gd.gamma(ShakenBox().amplitude, f):.1f}): "
+                          "MD's amplitude, autocorrelation dip and period [periods] (seeds)",
+                          tuple((m["amplitude"], m["dip"], m["period"]) for m in md),
+                          "NOT FOUND (Hou et al. 2008)", f"an oscillation: dip below -{DIP}", "INFO",
+                          note=f"independent grains' amplitude {binomial:.3f}; the noisy model "
+                          f"(medians of {REALISATIONS}): amplitude {np.median(noisy['amplitude']):.3f}, "
+                          f"dip {np.median(noisy['dip']):.2f}, period {period:.0f}; leading "
+                          f"eigenvalue {lead.real:.2e} {lead.imag:+.2e}i per period; F: a = "
+                          f"{fmt(tuple(F.a))}, b = {fmt(tuple(F.b))}, w = {F.w[1]:.3g}, chi2/dof {chi2:.2f}"))
+    freqs = sorted(cases)
+    oscillating = [f for f in freqs if all(np.isfinite(m["period"]) for m in cases[f]["md"])]
+    rows.append(Check("ground_clock", "frequencies where MD oscillates in every seed [Hz]",
+                      tuple(oscillating), "an oscillatory state (Hou et al. 2008)", "at least one",
+                      "INFO" if info else verdict(bool(oscillating))))
+    for f in oscillating:
+        p_md = float(np.mean([m["period"] for m in cases[f]["md"]]))
+        p_model = [m["period"] for m in cases[f]["model"]]
+        p_model = float(np.nanmedian(p_model)) if any(np.isfinite(p_model)) else math.nan
+        rows.append(Check("ground_clock", f"f = {f:g} Hz: period [periods], MD and the noisy model",
+                          (p_md, p_model), "NOT FOUND", "within 30 %", "INFO" if info else verdict(
+                              math.isfinite(p_model) and abs(p_model / p_md - 1) <= 0.3)))
+    rows.append(Check("ground_clock", "Hopf point of the fitted model [Hz]",
+                      hopf(freqs, [cases[f]["lam"] for f in freqs]),
+                      "a Hopf bifurcation (Hou et al. 2008)", "reported", "INFO"))
+    ctx.save(plot(cases, found), "ground_clock")
+    return rows
+
+
+def plot(cases: dict, found):
+    """x(t) of one seed at each frequency; amplitude against f; the leading eigenvalue against
+    f; returns the Figure."""
+    import matplotlib.pyplot as plt
+    freqs = sorted(cases)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8), layout="constrained")
+    ax = axes[0]
+    for i, f in enumerate(freqs):
+        rec = next(rec for ff, _s, rec in found if ff == f)
+        ax.plot(heavy_share(rec["species_fillings"]) + i, lw=0.5, color=f"C{i}", label=f"{f:g} Hz")
+    ax.set_xlabel("period")
+    ax.set_ylabel("heavy grains' share in compartment 1 (+ offset)")
+    ax.legend(fontsize="x-small", ncol=2)
+    ax = axes[1]
+    for f in freqs:
+        ax.plot([f] * len(cases[f]["md"]), [m["amplitude"] for m in cases[f]["md"]], "o", color="C0",
+                label="MD (each seed)" if f == freqs[0] else None)
+    ax.plot(freqs, [np.median([m["amplitude"] for m in cases[f]["model"]]) for f in freqs], "s--",
+            color="C3", label="noisy model (median)")
+    ax.axhline(math.sqrt(1 / (4 * HEAVY[0])), color="0.5", ls=":", label="independent grains")
+    ax.set_xlabel("f [Hz]")
+    ax.set_ylabel("amplitude of x (std)")
+    ax.legend(fontsize="x-small")
+    ax = axes[2]
+    lead = [cases[f]["lam"][np.argmax(cases[f]["lam"].real)] for f in freqs]
+    ax.plot(freqs, [v.real for v in lead], "o-", label="Re (growth per period)")
+    ax.plot(freqs, [abs(v.imag) for v in lead], "s--", label="|Im| (2 pi / period)")
+    ax.axhline(0, color="0.3", lw=0.8)
+    ax.set_xlabel("f [Hz]")
+    ax.set_ylabel("leading eigenvalue at the symmetric state")
+    ax.legend(fontsize="x-small")
+    return fig

@@ -20,13 +20,15 @@ Measured in MD, per fraction (means over seeds with their standard errors):
    position snapshots every 25 periods over the last third (``species_profile``);
 5. the time to trap: the first period where one compartment holds 0.4 of the small grains.
 
-The model: ``reduced.EggersMixtureFlux`` fitted to the outflows of every run pooled (after the
-first :data:`SETTLE` periods), the flux matrix C measured from the runs' transitions
-(symmetrised as for one species), and the two-species iterative model (binomial,
+The models (``paper_checks._mixtures``): ``reduced.EggersMixtureFlux`` fitted to the outflows
+of every run pooled (after the first :data:`SETTLE` periods), and the same outflows as a table
+(``reduced.TabulatedSpeciesFlux``: no law's form); the flux matrix C measured from the runs'
+transitions (symmetrised as for one species); the two-species iterative model (binomial,
 :data:`REALISATIONS` realisations) from the uniform start for MD's periods, read the same way.
 
-Criteria, fixed before the full runs: the model gives the small grains' majority regime of MD at
-no fewer than all but one of the fractions; every other row is INFO (a prediction). The quick
+Criteria, fixed before the full runs: the fitted law gives the small grains' majority regime of
+MD at no fewer than all but one of the fractions (the table, added after the MD runs and before
+its numbers were seen, is held to the same); every other row is INFO (a prediction). The quick
 mode (slow tier): 2 and 5 %, one seed, 60 periods, every row INFO.
 """
 from __future__ import annotations
@@ -36,6 +38,7 @@ import math
 import numpy as np
 
 from ._common import PAPER_CELL, SIDE_PAIRS, TRAP_SHARE, Check, Context, fmt, recorded, regime, verdict
+from ._mixtures import MODELS, species_laws
 from ._records import MIXTURE_BINS, mixture_parameters, spec, species_summary
 
 SMALL, LARGE = 0.5e-3, 1.0e-3
@@ -135,19 +138,13 @@ def mean_err(values) -> tuple[float, float]:
     return float(v.mean()), float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) > 1 else 0.0
 
 
-def fit_model(records, periods: int):
-    """(flux, errors, chi2, C) of the two-species model from every record pooled."""
+def flux_matrix(records):
+    """C from the records' transitions (all species), symmetrised as for one species."""
     import reduced
-    skip = min(SETTLE, periods // 3)
-    obs = reduced.species_outflows([r["species_fillings"][skip:] for r in records],
-                                   [r["species_transitions"][skip:] for r in records])
-    edges = [np.linspace(0, obs.n[:, s].max() + 1, 13) for s in range(obs.n.shape[1])]
-    F, err, chi2 = reduced.fit_eggers_mixture_flux(obs, edges, min_count=10)
     C = np.asarray(reduced.estimate_flux_matrix([np.asarray(r["species_transitions"]).sum(axis=-1)
                                                 for r in records]))
     side = np.mean([C[i, j] for a, b in SIDE_PAIRS for i, j in ((a, b), (b, a))])
-    C = reduced.lattice_flux_matrix((2, 2), side=float(side), diagonal=float(1 - 2 * side))
-    return F, err, chi2, C
+    return reduced.lattice_flux_matrix((2, 2), side=float(side), diagonal=float(1 - 2 * side))
 
 
 def model_runs(F, C, start, periods: int, seed: int = 1) -> list[dict]:
@@ -166,56 +163,68 @@ def run(ctx: Context) -> list[Check]:
     if not found:
         return rows
     periods = len(found[0][2]["species_fillings"]) - 1
-    F, err, chi2, C = fit_model([rec for *_, rec in found], periods)
-    rows.append(Check("mixture_cell", "the two-species flux fitted to every run (a, b, w_l)",
-                      (tuple(F.a), tuple(F.b), F.w[1]), "NOT FOUND (no published cell)",
-                      "fit", "INFO", note=f"+- a {fmt(tuple(err['a']))}, b {fmt(tuple(err['b']))}, "
-                      f"w_l {err['weights'][1]:.2g}; chi2/dof {chi2:.2f}; C side share "
-                      f"{C[0, 1] / -C[0, 0]:.3f}"))
+    laws = species_laws([rec for *_, rec in found], min(SETTLE, periods // 3))
+    C = flux_matrix([rec for *_, rec in found])
+    for name, (_F, text) in laws.items():
+        rows.append(Check("mixture_cell", f"the two-species model, {name}, from every run", text,
+                          "NOT FOUND (no published cell)", "measured", "INFO",
+                          note=f"C side share {C[0, 1] / -C[0, 0]:.3f}"))
     info = ctx.quick
-    cases, agree = {}, []
+    cases, agree = {}, {name: [] for name in MODELS}
     for phi in sorted({phi for phi, *_ in found}):
         md = [measure(rec) for p, _s, rec in found if p == phi]
         ns, nl = counts(phi)
-        start = np.array([[ns / 4, nl / 4]] * 4)
-        model = [measure(r) for r in model_runs(F, C, np.rint(start), periods)]
-        cases[phi] = {"md": md, "model": model}
+        start = np.rint(np.array([[ns / 4, nl / 4]] * 4))
+        models = {name: [measure(r) for r in model_runs(F, C, start, periods)]
+                  for name, (F, _t) in laws.items()}
+        cases[phi] = {"md": md, "models": models}
         tag = f"phi = {100 * phi:g} % ({ns} + {nl})"
-        md_small, model_small = majority(m["regimes"][0] for m in md), majority(m["regimes"][0] for m in model)
-        agree.append(md_small == model_small)
+
+        def said(text):
+            return "; ".join(f"{name}: {text(ms)}" for name, ms in models.items())
+
+        for name, ms in models.items():
+            agree[name].append(majority(m["regimes"][0] for m in md) == majority(m["regimes"][0] for m in ms))
         rows.append(Check("mixture_cell", f"{tag}: regime of the small, of the large grains (MD seeds)",
                           "; ".join(f"{a} / {b}" for a, b in (m["regimes"] for m in md)),
                           "NOT FOUND (a prediction)", "last 50 periods", "INFO",
-                          note=f"model: small {model_small}, large "
-                          f"{majority(m['regimes'][1] for m in model)} (majority of {REALISATIONS})"))
-        trap_md = [m["composition"][0] for m in md]
-        rest_md = [m["composition"][1] for m in md]
+                          note=said(lambda ms: f"{majority(m['regimes'][0] for m in ms)} / "
+                                    f"{majority(m['regimes'][1] for m in ms)}")
+                          + f" (majorities of {REALISATIONS})"))
         rows.append(Check("mixture_cell", f"{tag}: large grains' share in the fullest compartment, "
-                          "in the others", (mean_err(trap_md), mean_err(rest_md)),
+                          "in the others", (mean_err([m["composition"][0] for m in md]),
+                                            mean_err([m["composition"][1] for m in md])),
                           f"{nl / (ns + nl):.3f} overall", "mean +- standard error over seeds", "INFO",
-                          note="model: " + fmt((float(np.mean([m["composition"][0] for m in model])),
-                                                float(np.mean([m["composition"][1] for m in model]))))))
-        mob = np.array([m["mobility"] for m in md])
+                          note=said(lambda ms: fmt(tuple(np.mean(
+                              [m["composition"] for m in ms], axis=0))))))
         rows.append(Check("mixture_cell", f"{tag}: grains changing compartment per grain and period, "
-                          "small and large (last third)", tuple(mob.mean(axis=0)),
-                          "NOT FOUND", "mean over seeds", "INFO",
-                          note="model: " + fmt(tuple(np.mean([m["mobility"] for m in model], axis=0)))))
-        middle = np.array([m["middle"] for m in md])
+                          "small and large (last third)",
+                          tuple(np.mean([m["mobility"] for m in md], axis=0)), "NOT FOUND",
+                          "mean over seeds", "INFO",
+                          note=said(lambda ms: fmt(tuple(np.mean([m["mobility"] for m in ms],
+                                                                             axis=0))))))
         rows.append(Check("mixture_cell", f"{tag}: share in the middle 40 % between the pistons, small "
-                          "and large", tuple(middle.mean(axis=0)), "0.4 each if unlayered",
-                          "mean over seeds (snapshots of the last third)", "INFO"))
-        traps = [m["trap"] for m in md]
+                          "and large", tuple(np.mean([m["middle"] for m in md], axis=0)),
+                          "0.4 each if unlayered", "mean over seeds (snapshots of the last third)", "INFO"))
         rows.append(Check("mixture_cell", f"{tag}: first period with {TRAP_SHARE} of the small grains "
-                          "in one compartment", tuple(traps), "NOT FOUND", "per seed (nan: never)",
-                          "INFO", note="model median " + fmt(float(np.nanmedian(
-                              [m["trap"] for m in model])) if any(np.isfinite(
-                                  [m["trap"] for m in model])) else math.nan)))
-    rows.append(Check("mixture_cell", "fractions where the model gives MD's regime of the small grains",
-                      f"{sum(agree)} of {len(agree)}", f">= {len(agree) - 1}",
-                      "criterion fixed before the runs",
-                      "INFO" if info else verdict(sum(agree) >= len(agree) - 1)))
+                          "in one compartment", tuple(m["trap"] for m in md), "NOT FOUND",
+                          "per seed (nan: never)", "INFO",
+                          note=said(lambda ms: "median " + fmt(_nanmedian([m["trap"] for m in ms])))))
+    for name in MODELS:
+        a = agree[name]
+        rows.append(Check("mixture_cell", f"fractions where the {name} gives MD's regime of the small grains",
+                          f"{sum(a)} of {len(a)}", f">= {len(a) - 1}",
+                          "fixed before the runs" if name == MODELS[0] else
+                          "the same (this model added after the MD runs, before its numbers)",
+                          "INFO" if info else verdict(sum(a) >= len(a) - 1)))
     ctx.save(plot(cases, periods), "mixture_cell")
     return rows
+
+
+def _nanmedian(values) -> float:
+    """The median of the finite values (nan if none)."""
+    v = np.asarray(values, dtype=float)
+    return float(np.median(v[np.isfinite(v)])) if np.isfinite(v).any() else math.nan
 
 
 def plot(cases: dict, periods: int):
@@ -232,20 +241,22 @@ def plot(cases: dict, periods: int):
             for xi, vals in zip(x, md):
                 ax.plot([xi] * len(vals), vals, "o", color=f"C{k}", ms=4, alpha=0.7,
                         label=f"MD, {k + 1}. fullest" if xi == x[0] else None)
-            ax.plot(x, [np.mean([m["shares"][k, s] for m in cases[p]["model"]]) for p in phis],
-                    "--", color=f"C{k}", lw=1)
+            for model, ls in zip(MODELS, ("--", ":")):
+                ax.plot(x, [np.mean([m["shares"][k, s] for m in cases[p]["models"][model]]) for p in phis],
+                        ls, color=f"C{k}", lw=1)
         ax.set_ylim(0, 1)
         ax.set_xlabel("filled fraction of the cell [%]")
         ax.set_ylabel(f"share of the {name.split()[0]} grains")
-        ax.set_title(f"{name}: MD (dots), model (dashed)", fontsize="small")
+        ax.set_title(f"{name}: MD (dots), fitted law (dashed), table (dotted)", fontsize="small")
         ax.legend(fontsize="x-small")
     ax = axes[2]
     for j, (label, marker) in enumerate((("fullest compartment", "o"), ("the others", "s"))):
         vals = [mean_err([m["composition"][j] for m in cases[p]["md"]]) for p in phis]
         ax.errorbar(x, [v[0] for v in vals], [v[1] for v in vals], fmt=marker + "-",
                     label=f"MD, {label}", capsize=3)
-        ax.plot(x, [np.mean([m["composition"][j] for m in cases[p]["model"]]) for p in phis],
-                marker + "--", mfc="none", color=f"C{j}", label=f"model, {label}")
+        for name, ls in zip(MODELS, ("--", ":")):
+            ax.plot(x, [np.mean([m["composition"][j] for m in cases[p]["models"][name]]) for p in phis],
+                    marker + ls, mfc="none", color=f"C{j}", label=f"{name}, {label}")
     ax.set_xlabel("filled fraction of the cell [%]")
     ax.set_ylabel("large grains' share by number")
     ax.set_title(f"does the trap sort? (last 50 of {periods} periods)", fontsize="small")

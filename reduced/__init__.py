@@ -34,6 +34,7 @@ from .matrices import (
 from .species import (
     EggersMixtureFlux,
     SpeciesFlux,
+    TabulatedSpeciesFlux,
     continue_species,
     fit_eggers_mixture_flux,
     limit_cycle,
@@ -65,6 +66,7 @@ __all__ = [
     "species_iterate",
     "species_outflows",
     "fit_eggers_mixture_flux",
+    "TabulatedSpeciesFlux",
     "SpeciesFlux",
     "conserving_basis",
     "describe_model",

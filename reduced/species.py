@@ -34,6 +34,7 @@ from .matrices import validate_flux_matrix
 from .stationary import conserving_basis
 
 __all__ = ["EggersMixtureFlux", "LimitCycle", "SpeciesBranch", "SpeciesFlux", "SpeciesOutflows",
+           "TabulatedSpeciesFlux",
            "SpeciesPoint", "continue_species", "fit_eggers_mixture_flux", "limit_cycle",
            "refine_species_state", "species_basis", "species_iterate", "species_jacobian",
            "species_ode", "species_outflows", "species_rates"]
@@ -217,6 +218,40 @@ def fit_eggers_mixture_flux(outflows: SpeciesOutflows, edges, *, min_count: int 
         se = np.full(fit.x.size, np.nan)
     errors = {"a": se[:S], "b": se[S:2 * S], "weights": np.concatenate([[0.0], se[2 * S:]])}
     return model(fit.x), errors, chi2
+
+
+class TabulatedSpeciesFlux(SpeciesFlux):
+    """The measured outflows as a flux law: F_s(n) = n_s p_s(n), with p_s the outflow per
+    grain of species s measured in bins of the fillings, linear between the bins' mean
+    fillings (a Delaunay triangulation of them) and the nearest bin's value outside; no law's
+    form assumed. Built by :meth:`from_outflows`."""
+
+    def __init__(self, centres, per_grain):
+        from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator
+        centres, per_grain = np.asarray(centres, float), np.asarray(per_grain, float)
+        S = centres.shape[1]
+        self.centres, self.per_grain = centres, per_grain
+        linear = LinearNDInterpolator(centres, per_grain) if len(centres) > S else None
+        nearest = NearestNDInterpolator(centres, per_grain)
+
+        def outflow(n):
+            flat = n.reshape(-1, S)
+            p = linear(flat) if linear is not None else np.full(flat.shape, np.nan)
+            outside = np.isnan(p).any(axis=1)
+            if outside.any():
+                p[outside] = nearest(flat[outside])
+            return (flat * np.clip(p, 0.0, 1.0)).reshape(n.shape)
+
+        super().__init__(outflow, S, description=f"table of {len(centres)} bins")
+
+    @classmethod
+    def from_outflows(cls, outflows: SpeciesOutflows, edges, *, min_count: int = 5):
+        """The table of ``outflows`` binned by ``edges`` (one array per species [grains]), the
+        bins with at least ``min_count`` observations; p_s = mean X_s / mean n_s (0 where the
+        bin holds none of species s)."""
+        centre, mean, _err, _count = outflows.binned(edges, min_count=min_count)
+        per_grain = np.divide(mean, centre, out=np.zeros_like(mean), where=centre > 0)
+        return cls(centre, per_grain)
 
 
 # -- the model ------------------------------------------------------------------------------------

@@ -136,3 +136,25 @@ def test_measured_outflows_give_back_the_law():
                          (fit.w[1:], law.w[1:], err["weights"][1:])):
         assert np.all(np.abs(got - want) < 4 * e), (got, want, e)
     assert chi2 < 3
+
+
+def test_a_table_of_measured_outflows_is_the_law_where_it_was_measured():
+    """Outflows drawn from a known law (the integer model, as above): the table built from
+    them follows the law to a few per cent inside the observed fillings, is zero for a species
+    with no grain, and keeps the nearest bin's outflow per grain outside."""
+    from reduced.species import TabulatedSpeciesFlux, species_outflows
+    law = EggersMixtureFlux([4e-3, 2e-3], [6e-5, 9e-5], [1.0, 1.8])
+    C = reduced.paper_flux_matrix()
+    rng = np.random.default_rng(5)
+    n0 = np.stack([rng.multinomial(80, [0.25] * 4) for _ in range(2)], axis=-1)
+    fillings, moves = species_iterate(law, C, np.stack([n0] * 60), 400, noise="binomial", seed=6,
+                                      transitions=True)
+    obs = species_outflows(list(fillings.astype(np.int64)), list(moves))
+    table = TabulatedSpeciesFlux.from_outflows(obs, [np.arange(0, 161, 10)] * 2, min_count=50)
+    inside = np.array([[20.0, 20.0], [30.0, 15.0], [15.0, 30.0]])
+    np.testing.assert_allclose(table(inside), law(inside), rtol=0.08)
+    assert table(np.array([0.0, 25.0]))[0] == 0.0
+    far = np.array([1000.0, 0.0])
+    nearest = int(np.argmin(np.linalg.norm(table.centres - far, axis=1)))
+    assert table(far)[0] == pytest.approx(1000.0 * table.per_grain[nearest, 0])
+    assert table.jacobian(inside).shape == (3, 2, 2)

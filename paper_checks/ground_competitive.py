@@ -20,9 +20,11 @@ equal volumes of the two (N_s = 8 N_l): (N_s, N_l) = (600, 75) and (900, 112). T
    side below 0.4, none between.
 2. The flux of each species, F_s(n_s, n_l) and F_l(n_s, n_l), measured at each f from those
    runs and from two more starts (all grains on the small side; uniform), pooled after the
-   first 20 periods (``reduced.species_outflows``), binned in (n_s, n_l) and fitted with
-   ``reduced.EggersMixtureFlux``; the two-species iterative model (binomial, 200 realisations)
-   from MD's start for MD's periods, classified the same way.
+   first 20 periods (``reduced.species_outflows``), binned in (n_s, n_l); two models of it
+   (``paper_checks._mixtures``): ``reduced.EggersMixtureFlux`` fitted, and the binned
+   outflows as a table (``reduced.TabulatedSpeciesFlux``, no law's form, added after the
+   full MD runs and held to the same criteria); the two-species iterative model (binomial,
+   200 realisations) from MD's start for MD's periods, classified the same way.
 3. The reversal: the shaking where s_L crosses 1/2 from below, from MD and from the model.
 
 Criteria, fixed before the full runs: MD shows the published reversal (the small side at the
@@ -40,7 +42,8 @@ import numpy as np
 from edmd import ShakenBox
 
 from . import _ground as gd
-from ._common import Check, Context, fmt, recorded, verdict
+from ._common import Check, Context, recorded, verdict
+from ._mixtures import MODELS, species_laws
 from ._records import mixture_parameters, spec, species_summary
 
 FREQUENCIES = (30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 120.0)
@@ -99,18 +102,6 @@ def large_side_share(species_fillings) -> float:
     return float(np.mean(last[:, 0] / last.sum(axis=1)))
 
 
-def fit_flux(records):
-    """The Eggers mixture flux fitted to the outflows of ``records`` (species_fillings and
-    species_transitions), after the first periods of settling; (flux, errors, chi2)."""
-    import reduced
-    skip = gd.SETTLE
-    obs = reduced.species_outflows([r["species_fillings"][skip:] for r in records],
-                                   [r["species_transitions"][skip:] for r in records])
-    top = obs.n.max(axis=0)
-    edges = [np.linspace(0, top[s] + 1, 13) for s in range(obs.n.shape[1])]
-    return reduced.fit_eggers_mixture_flux(obs, edges, min_count=10)
-
-
 def model_share(F, start, periods: int, seed: int = 1) -> tuple[float, float]:
     """(mean, spread over realisations) of the large side's share in the two-species
     iterative model from ``start`` (K, S) for ``periods`` periods."""
@@ -141,32 +132,31 @@ def run(ctx: Context) -> list[Check]:
     found = [(f, c, name, s, rec) for (f, c, name, s, _r), rec in zip(runs, records) if rec is not None]
     rows = [row]
     info = ctx.quick
-    cases, agree = {}, []
+    cases, agree = {}, {name: [] for name in MODELS}
     for (f, comp) in sorted({(f, c) for f, c, *_ in found}):
         mine = [rec for ff, c, _n, _s, rec in found if (ff, c) == (f, comp)]
         md = [large_side_share(rec["species_fillings"]) for ff, c, name, _s, rec in found
               if (ff, c, name) == (f, comp, "competitive")]
-        F, err, chi2 = fit_flux(mine)
+        laws = species_laws(mine, gd.SETTLE)
         start = np.array(starts(*comp)["competitive"], float)
         periods = len(mine[0]["species_fillings"]) - 1
-        model, spread = model_share(F, start, periods)
-        cases[(f, comp)] = {"md": md, "model": model, "F": F}
-        same = classify(float(np.mean(md))) == classify(model)
-        agree.append(same)
+        models = {name: model_share(F, start, periods) for name, (F, _t) in laws.items()}
+        cases[(f, comp)] = {"md": md, "models": {name: m[0] for name, m in models.items()}}
+        for name, (share, _spread) in models.items():
+            agree[name].append(classify(float(np.mean(md))) == classify(share))
         rows.append(Check("ground_competitive",
                           f"N = {comp[0]} + {comp[1]}, f = {f:g} Hz (Gamma {gamma(f):.1f}): the large "
-                          "side's share, MD (seeds) and the two-species model",
-                          (tuple(md), model), "small side at weak, large side at strong shaking",
+                          "side's share, MD (seeds) and the two-species models",
+                          (tuple(md), tuple(m[0] for m in models.values())),
+                          "small side at weak, large side at strong shaking",
                           f"cluster beyond {CLUSTER} / {1 - CLUSTER:.1f}", "INFO",
                           note=f"MD: {classify(float(np.mean(md)))} (seeds: "
-                          f"{', '.join(classify(x) for x in md)}), model: {classify(model)} "
-                          f"(+- {spread:.2f} over {REALISATIONS}); F: a = {fmt(tuple(F.a))} "
-                          f"+- {fmt(tuple(err['a']))}, b = {fmt(tuple(F.b))}, w_l = {F.w[1]:.3g} "
-                          f"+- {err['weights'][1]:.2g}, chi2/dof {chi2:.2f}"))
+                          f"{', '.join(classify(x) for x in md)}); " + "; ".join(
+                              f"{name}: {classify(share)} (+- {spread:.2f} over {REALISATIONS}; "
+                              f"{laws[name][1]})" for name, (share, spread) in models.items())))
     for comp in sorted({c for _f, c in cases}):
         freqs = [f for f, c in sorted(cases) if c == comp]
         md = [float(np.mean(cases[(f, comp)]["md"])) for f in freqs]
-        model = [cases[(f, comp)]["model"] for f in freqs]
         classes = [classify(s) for s in md]
         shown = "small side" in classes and "large side" in classes[classes.index("small side"):]
         rows.append(Check("ground_competitive", f"N = {comp[0]} + {comp[1]}: MD's cluster from weak "
@@ -177,19 +167,23 @@ def run(ctx: Context) -> list[Check]:
                           note="seeds on the large side: " + ", ".join(
                               f"{f:g} Hz {sum(classify(x) == 'large side' for x in cases[(f, comp)]['md'])}"
                               f"/{len(cases[(f, comp)]['md'])}" for f in freqs)))
-        r_md, r_model = reversal(freqs, md), reversal(freqs, model)
         step = max(np.diff(freqs)) if len(freqs) > 1 else math.nan
-        rows.append(Check("ground_competitive", f"N = {comp[0]} + {comp[1]}: the reversal [Hz], MD "
-                          "and the model", (r_md, r_model), "NOT FOUND (the paper's value)",
-                          f"model within {step:g} Hz of MD", "INFO" if info else verdict(
-                              math.isfinite(r_md) and math.isfinite(r_model)
-                              and abs(r_md - r_model) <= step),
-                          note=f"Gamma {gamma(r_md):.1f} (MD)" if math.isfinite(r_md) else ""))
-    if agree:
-        rows.append(Check("ground_competitive", "cases the model classes as MD does",
-                          sum(agree) / len(agree), ">= 0.75", "criterion fixed before the runs",
-                          "INFO" if info else verdict(sum(agree) / len(agree) >= 0.75)))
-        ctx.save(plot(cases), "ground_competitive")
+        r_md = reversal(freqs, md)
+        for name in MODELS:
+            r_model = reversal(freqs, [cases[(f, comp)]["models"][name] for f in freqs])
+            rows.append(Check("ground_competitive", f"N = {comp[0]} + {comp[1]}: the reversal [Hz], MD "
+                              f"and the {name}", (r_md, r_model), "NOT FOUND (the paper's value)",
+                              f"within {step:g} Hz of MD", "INFO" if info else verdict(
+                                  math.isfinite(r_md) and math.isfinite(r_model)
+                                  and abs(r_md - r_model) <= step),
+                              note=f"Gamma {gamma(r_md):.1f} (MD)" if math.isfinite(r_md) else ""))
+    for name in MODELS:
+        a = agree[name]
+        rows.append(Check("ground_competitive", f"cases the {name} classes as MD does",
+                          sum(a) / len(a), ">= 0.75", "fixed before the runs" if name == MODELS[0] else
+                          "the same (this model added after the MD runs, before its numbers)",
+                          "INFO" if info else verdict(sum(a) / len(a) >= 0.75)))
+    ctx.save(plot(cases), "ground_competitive")
     return rows
 
 
@@ -206,8 +200,9 @@ def plot(cases: dict):
             md = cases[(f, comp)]["md"]
             ax.plot([f] * len(md), md, "o", color="C0", ms=4, alpha=0.7,
                     label="MD (each seed)" if f == freqs[0] else None)
-        ax.plot(freqs, [cases[(f, comp)]["model"] for f in freqs], "s--", color="C3",
-                label="two-species model (fitted fluxes)")
+        for name, style, colour in zip(MODELS, ("s--", "^:"), ("C3", "C2")):
+            ax.plot(freqs, [cases[(f, comp)]["models"][name] for f in freqs], style, color=colour,
+                    label=f"two-species model, {name}")
         for y in (CLUSTER, 1 - CLUSTER):
             ax.axhline(y, color="0.6", lw=0.8, ls=":")
         ax.axhline(0.5, color="0.3", lw=0.8)
@@ -215,5 +210,5 @@ def plot(cases: dict):
         ax.set_xlabel("shaking frequency f [Hz] (A = 1.25 mm)")
         ax.set_ylabel("share of all grains on the large side")
         ax.set_title(f"{comp[0]} small (R 0.5 mm) + {comp[1]} large (R 1 mm)", fontsize="small")
-        ax.legend(fontsize="x-small")
+        ax.legend(fontsize="x-small", loc="center left")
     return fig

@@ -66,6 +66,6 @@ def test_quick_check(tmp_path):
     assert all(r.status in ("PASS", "INFO") for r in rows)
     shares = {r.quantity.split("f = ")[1].split(" Hz")[0]: r.ours for r in rows if "f = " in r.quantity}
     assert set(shares) == {"40", "60"}
-    md, model = shares["40"]
-    assert md[0] < 0.4 and model < 0.4          # at weak shaking the cluster is on the small side
+    md, models = shares["40"]
+    assert md[0] < 0.4 and len(models) == 2 and max(models) < 0.4   # weak shaking: the small side
     assert (tmp_path / "ground_competitive.png").stat().st_size > 0

@@ -19,7 +19,9 @@ periods. The observable is x(t), the heavy grains' share in compartment 1 (its f
    independent grains), the autocorrelation of x and its first minimum; an oscillation when
    that minimum is below -:data:`DIP` (a quasi-cycle: noise-driven or a limit cycle), its
    period twice the lag of the minimum.
-2. The model: ``reduced.EggersMixtureFlux`` fitted at each f to that f's outflows; the
+2. The models (``paper_checks._mixtures``): ``reduced.EggersMixtureFlux`` fitted at each f to
+   that f's outflows, and those outflows as a table (``reduced.TabulatedSpeciesFlux``, no
+   law's form; added after the mixture checks showed the law's failures, before these runs); the
    restricted Jacobian at the symmetric state (its eigenvalues lambda per period: a complex
    pair means a focus, a period 2 pi / |Im lambda|, unstable for Re lambda > 0: the Hopf point
    where Re crosses 0); and the iterative model with binomial noise for MD's periods, read
@@ -39,7 +41,8 @@ import numpy as np
 from edmd import ShakenBox
 
 from . import _ground as gd
-from ._common import Check, Context, fmt, recorded, verdict
+from ._common import Check, Context, recorded, verdict
+from ._mixtures import MODELS, species_laws
 from ._records import mixture_parameters, spec, species_summary
 
 FREQUENCIES = (30.0, 35.0, 40.0, 45.0, 50.0, 60.0)
@@ -108,15 +111,6 @@ def oscillation(x) -> dict:
             "period": 2.0 * lag if dip < -DIP else math.nan}
 
 
-def fit(records):
-    """(flux, errors, chi2) of the Eggers mixture law fitted to the records' outflows."""
-    import reduced
-    obs = reduced.species_outflows([r["species_fillings"][SETTLE:] for r in records],
-                                   [r["species_transitions"][SETTLE:] for r in records])
-    edges = [np.linspace(0, obs.n[:, s].max() + 1, 13) for s in range(obs.n.shape[1])]
-    return reduced.fit_eggers_mixture_flux(obs, edges, min_count=10)
-
-
 def eigenvalues(F) -> np.ndarray:
     """The restricted Jacobian's eigenvalues (per period) at the symmetric state."""
     from reduced.species import species_jacobian
@@ -157,23 +151,28 @@ def run(ctx: Context) -> list[Check]:
     for f in sorted({f for f, *_ in found}):
         recs = [rec for ff, _s, rec in found if ff == f]
         md = [oscillation(heavy_share(r["species_fillings"])[SKIP:]) for r in recs]
-        F, err, chi2 = fit(recs)
-        lam = eigenvalues(F)
         periods = len(recs[0]["species_fillings"]) - 1
-        model = [oscillation(x[SKIP:]) for x in model_series(F, periods)]
-        cases[f] = {"md": md, "model": model, "lam": lam, "F": F}
-        lead = lam[np.argmax(lam.real)]
-        noisy = {k: [m[k] for m in model] for k in ("amplitude", "dip", "period")}
-        period = np.nanmedian(noisy["period"]) if np.isfinite(noisy["period"]).any() else math.nan
+        laws = species_laws(recs, SETTLE)
+        models = {}
+        for name, (F, text) in laws.items():
+            noisy = [oscillation(x[SKIP:]) for x in model_series(F, periods)]
+            models[name] = {"lam": eigenvalues(F), "noisy": noisy, "text": text}
+        cases[f] = {"md": md, "models": models}
+
+        def said(name, m):
+            lead = m["lam"][np.argmax(m["lam"].real)]
+            values = {k: [o[k] for o in m["noisy"]] for k in ("amplitude", "dip", "period")}
+            return (f"{name} (noisy, medians of {REALISATIONS}): amplitude "
+                    f"{np.median(values['amplitude']):.3f}, dip {np.median(values['dip']):.2f}, period "
+                    f"{_nanmedian(values['period']):.0f}; leading eigenvalue {lead.real:.2e} "
+                    f"{lead.imag:+.2e}i per period; {m['text']}")
+
         rows.append(Check("ground_clock", f"f = {f:g} Hz (Gamma {gd.gamma(ShakenBox().amplitude, f):.1f}): "
                           "MD's amplitude, autocorrelation dip and period [periods] (seeds)",
                           tuple((m["amplitude"], m["dip"], m["period"]) for m in md),
                           "NOT FOUND (Hou et al. 2008)", f"an oscillation: dip below -{DIP}", "INFO",
-                          note=f"independent grains' amplitude {binomial:.3f}; the noisy model "
-                          f"(medians of {REALISATIONS}): amplitude {np.median(noisy['amplitude']):.3f}, "
-                          f"dip {np.median(noisy['dip']):.2f}, period {period:.0f}; leading "
-                          f"eigenvalue {lead.real:.2e} {lead.imag:+.2e}i per period; F: a = "
-                          f"{fmt(tuple(F.a))}, b = {fmt(tuple(F.b))}, w = {F.w[1]:.3g}, chi2/dof {chi2:.2f}"))
+                          note=f"independent grains' amplitude {binomial:.3f}; "
+                          + "; ".join(said(name, m) for name, m in models.items())))
     freqs = sorted(cases)
     oscillating = [f for f in freqs if all(np.isfinite(m["period"]) for m in cases[f]["md"])]
     rows.append(Check("ground_clock", "frequencies where MD oscillates in every seed [Hz]",
@@ -181,16 +180,24 @@ def run(ctx: Context) -> list[Check]:
                       "INFO" if info else verdict(bool(oscillating))))
     for f in oscillating:
         p_md = float(np.mean([m["period"] for m in cases[f]["md"]]))
-        p_model = [m["period"] for m in cases[f]["model"]]
-        p_model = float(np.nanmedian(p_model)) if any(np.isfinite(p_model)) else math.nan
-        rows.append(Check("ground_clock", f"f = {f:g} Hz: period [periods], MD and the noisy model",
-                          (p_md, p_model), "NOT FOUND", "within 30 %", "INFO" if info else verdict(
-                              math.isfinite(p_model) and abs(p_model / p_md - 1) <= 0.3)))
-    rows.append(Check("ground_clock", "Hopf point of the fitted model [Hz]",
-                      hopf(freqs, [cases[f]["lam"] for f in freqs]),
-                      "a Hopf bifurcation (Hou et al. 2008)", "reported", "INFO"))
+        for name in MODELS:
+            p_model = _nanmedian([o["period"] for o in cases[f]["models"][name]["noisy"]])
+            rows.append(Check("ground_clock", f"f = {f:g} Hz: period [periods], MD and the noisy {name}",
+                              (p_md, p_model), "NOT FOUND", "within 30 %" + (
+                                  "" if name == MODELS[0] else " (the same for this model, added "
+                                  "after the MD runs)"), "INFO" if info else verdict(
+                                  math.isfinite(p_model) and abs(p_model / p_md - 1) <= 0.3)))
+    for name in MODELS:
+        rows.append(Check("ground_clock", f"Hopf point of the {name} [Hz]",
+                          hopf(freqs, [cases[f]["models"][name]["lam"] for f in freqs]),
+                          "a Hopf bifurcation (Hou et al. 2008)", "reported", "INFO"))
     ctx.save(plot(cases, found), "ground_clock")
     return rows
+
+
+def _nanmedian(values) -> float:
+    v = np.asarray(values, dtype=float)
+    return float(np.median(v[np.isfinite(v)])) if np.isfinite(v).any() else math.nan
 
 
 def plot(cases: dict, found):
@@ -210,16 +217,20 @@ def plot(cases: dict, found):
     for f in freqs:
         ax.plot([f] * len(cases[f]["md"]), [m["amplitude"] for m in cases[f]["md"]], "o", color="C0",
                 label="MD (each seed)" if f == freqs[0] else None)
-    ax.plot(freqs, [np.median([m["amplitude"] for m in cases[f]["model"]]) for f in freqs], "s--",
-            color="C3", label="noisy model (median)")
+    for name, style, colour in zip(MODELS, ("s--", "^:"), ("C3", "C2")):
+        ax.plot(freqs, [np.median([o["amplitude"] for o in cases[f]["models"][name]["noisy"]])
+                        for f in freqs], style, color=colour, label=f"noisy {name} (median)")
     ax.axhline(math.sqrt(1 / (4 * HEAVY[0])), color="0.5", ls=":", label="independent grains")
     ax.set_xlabel("f [Hz]")
     ax.set_ylabel("amplitude of x (std)")
     ax.legend(fontsize="x-small")
     ax = axes[2]
-    lead = [cases[f]["lam"][np.argmax(cases[f]["lam"].real)] for f in freqs]
-    ax.plot(freqs, [v.real for v in lead], "o-", label="Re (growth per period)")
-    ax.plot(freqs, [abs(v.imag) for v in lead], "s--", label="|Im| (2 pi / period)")
+    for name, colour in zip(MODELS, ("C3", "C2")):
+        lead = [cases[f]["models"][name]["lam"][np.argmax(cases[f]["models"][name]["lam"].real)]
+                for f in freqs]
+        ax.plot(freqs, [v.real for v in lead], "o-", color=colour, label=f"{name}: Re (per period)")
+        ax.plot(freqs, [abs(v.imag) for v in lead], "s--", color=colour, mfc="none",
+                label=f"{name}: |Im| (2 pi / period)")
     ax.axhline(0, color="0.3", lw=0.8)
     ax.set_xlabel("f [Hz]")
     ax.set_ylabel("leading eigenvalue at the symmetric state")

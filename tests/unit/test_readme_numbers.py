@@ -26,6 +26,9 @@ LINES = {
     "partitions 0 to 4 mm thick": r"thickness \| (0 mm|4 mm|thickness at which)",
     "binary mixtures in a box": r"mixture_kinetics \| (elastic|HCS)",
     "a driven binary mixture": r"soft_mixture \| (sizes|materials): (granular|flux)",
+    "competitive clustering": r"ground_competitive \| cases the measured table",
+    "a binary mixture in one compartment": r"mixture_segregation \| segregation index, the largest",
+    "a binary mixture in the paper's cell": r"mixture_cell \| fractions where",
 }
 
 

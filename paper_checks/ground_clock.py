@@ -128,12 +128,14 @@ def model_series(F, periods: int, seed: int = 1) -> list[np.ndarray]:
 
 
 def hopf(freqs, lams) -> float:
-    """The frequency where the leading complex pair's real part crosses 0 (linear between grid
-    points); nan if none."""
+    """The frequency where the leading eigenvalue's real part crosses 0 between grid points
+    whose unstable side has a complex leading pair (a focus turning unstable: a Hopf point,
+    linear between the points; the other side may already be a node); nan if none."""
     lead = [lam[np.argmax(lam.real)] for lam in lams]
     for k in range(1, len(freqs)):
         a, b = lead[k - 1], lead[k]
-        if abs(a.imag) > 0 and abs(b.imag) > 0 and (a.real < 0) != (b.real < 0):
+        unstable = a if a.real > 0 else b
+        if (a.real < 0) != (b.real < 0) and abs(unstable.imag) > 0:
             return float(freqs[k - 1] + (0 - a.real) * (freqs[k] - freqs[k - 1]) / (b.real - a.real))
     return math.nan
 
@@ -187,10 +189,13 @@ def run(ctx: Context) -> list[Check]:
                                   "" if name == MODELS[0] else " (the same for this model, added "
                                   "after the MD runs)"), "INFO" if info else verdict(
                                   math.isfinite(p_model) and abs(p_model / p_md - 1) <= 0.3)))
+    seeds = {f: sum(np.isfinite(m["period"]) for m in cases[f]["md"]) for f in freqs}
     for name in MODELS:
         rows.append(Check("ground_clock", f"Hopf point of the {name} [Hz]",
                           hopf(freqs, [cases[f]["models"][name]["lam"] for f in freqs]),
-                          "a Hopf bifurcation (Hou et al. 2008)", "reported", "INFO"))
+                          "a Hopf bifurcation (Hou et al. 2008)", "reported", "INFO",
+                          note="MD's seeds oscillating: " + ", ".join(
+                              f"{f:g} Hz {seeds[f]}/{len(cases[f]['md'])}" for f in freqs)))
     ctx.save(plot(cases, found), "ground_clock")
     return rows
 
@@ -212,7 +217,7 @@ def plot(cases: dict, found):
         ax.plot(heavy_share(rec["species_fillings"]) + i, lw=0.5, color=f"C{i}", label=f"{f:g} Hz")
     ax.set_xlabel("period")
     ax.set_ylabel("heavy grains' share in compartment 1 (+ offset)")
-    ax.legend(fontsize="x-small", ncol=2)
+    ax.legend(fontsize="x-small", ncol=6, loc="lower center", bbox_to_anchor=(0.5, 1.0))
     ax = axes[1]
     for f in freqs:
         ax.plot([f] * len(cases[f]["md"]), [m["amplitude"] for m in cases[f]["md"]], "o", color="C0",

@@ -27,8 +27,10 @@ def test_hopf_point_between_grid_frequencies():
     stable = np.array([-0.02 + 0.01j, -0.02 - 0.01j])
     unstable = np.array([0.02 + 0.01j, 0.02 - 0.01j])
     assert gc.hopf([30.0, 40.0], [stable, unstable]) == pytest.approx(35.0)
+    node = np.array([-0.01, -0.03])
+    assert gc.hopf([30.0, 40.0], [unstable, node]) == pytest.approx(30 + 10 * 2 / 3)   # focus to node
     real = np.array([0.01, -0.03])
-    assert math.isnan(gc.hopf([30.0, 40.0], [np.array([-0.01, -0.03]), real]))   # a real crossing
+    assert math.isnan(gc.hopf([30.0, 40.0], [node, real]))                  # a real crossing
 
 
 def test_the_mixture_and_the_heavy_share():

@@ -29,6 +29,7 @@ LINES = {
     "competitive clustering": r"ground_competitive \| cases the measured table",
     "a binary mixture in one compartment": r"mixture_segregation \| segregation index, the largest",
     "a binary mixture in the paper's cell": r"mixture_cell \| fractions where",
+    "a granular clock": r"ground_clock \| (f = 3[05] Hz: period|Hopf point of the measured)",
 }
 
 

@@ -171,7 +171,7 @@ def test_adaptive_threads_do_not_change_the_run():
 def test_thread_choice_follows_the_faster_and_probes_the_other():
     from edmd.engines.soft.engine import PROBE_EVERY, PROBE_SHARE, ThreadChoice
     choice = ThreadChoice(2)
-    assert choice.pick() == (2, 1.0)
+    assert choice.pick() == (2, PROBE_SHARE)    # both first tried on a short slice
     choice.took(2, 3e-3)                       # two threads slow (a busy core)
     assert choice.pick() == (1, PROBE_SHARE)
     choice.took(1, 1e-3)

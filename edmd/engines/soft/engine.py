@@ -59,8 +59,10 @@ STEPS_PER_CONTACT = 50
 #: fast as one at N = 1000, 1.39-1.45 times at N = 4200 (``benchmarks/bench_soft.py``).
 PARALLEL_FROM = 3000
 #: Slices between two probes of the thread count not in use (:class:`ThreadChoice`), and the
-#: length of a probe in slices.
-PROBE_EVERY, PROBE_SHARE = 16, 0.25
+#: length of a probe in slices (a slice is SLICE_GRAIN_STEPS grain-steps: seconds; the first
+#: probes of both counts are short, so that a short run on a busy machine is not spent on
+#: the slower one).
+PROBE_EVERY, PROBE_SHARE = 16, 1 / 16
 #: Default sticking relaxation time of the tangential force, in pair contact durations.
 TANGENTIAL_RELAXATION = 0.1
 #: Default Verlet-list skin, in grain radii.
@@ -125,9 +127,10 @@ def tangential_stiffness_for(beta0, effective_mass, contact_duration, restitutio
 
 class ThreadChoice:
     """The soft engine's default threads from :data:`PARALLEL_FROM` grains on: each slice of
-    steps runs on all threads or on one, whichever ran its latest slice faster per step; every
-    :data:`PROBE_EVERY` slices the other one runs a shorter slice (:data:`PROBE_SHARE` of
-    one), so that the choice follows the machine's load. A parallel step waits for its slowest
+    steps runs on all threads or on one, whichever ran its latest slice faster per step; both
+    are first tried on a short slice (:data:`PROBE_SHARE` of one), and every
+    :data:`PROBE_EVERY` slices the other one runs such a short slice, so that the choice
+    follows the machine's load. A parallel step waits for its slowest
     thread: with another process on one of the two cores two threads ran 2.6 times slower than
     one (docs/speed.md); on an idle machine they run 1.3-1.45 times faster."""
 
@@ -146,7 +149,7 @@ class ThreadChoice:
         self.slices += 1
         untried = [o for o in self.options if o not in self.cost]
         if untried:
-            return untried[0], PROBE_SHARE if len(untried) < len(self.options) else 1.0
+            return untried[0], PROBE_SHARE
         best = self.best()
         if self.slices % PROBE_EVERY == 0:
             return next(o for o in self.options if o != best), PROBE_SHARE

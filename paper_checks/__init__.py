@@ -11,6 +11,6 @@ CHECKS = ("criterion", "fig1_ks", "fig4_fillings", "fig5_md_diagram", "fig6_flux
 #: clustering of a bidisperse gas under gravity (beyond the paper).
 EXTRA_CHECKS = ("calibrate", "soft_clusters", "soft_gas", "ground_eggers", "ground_fountain", "ground_row",
                 "thickness", "mixture_kinetics", "soft_mixture", "ground_competitive",
-                "mixture_cell", "mixture_segregation", "ground_clock")
+                "mixture_cell", "mixture_segregation", "ground_clock", "fig4_pairs")
 
 __all__ = ["CHECKS", "EXTRA_CHECKS"]

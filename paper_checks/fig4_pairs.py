@@ -1,0 +1,267 @@
+"""fig4_pairs: which pairs of compartments hold the two traps of Fig. 4, and which assumption
+of the reduced model fails where MD and the model disagree.
+
+The paper (Fig. 4) says the second trap "mostly forms in the diagonal neighbouring
+compartment"; over the calibration map our MD's two-trap finals at N = 4200 are diagonal
+pairs 28 times in 102 (a random pair's third), while the iterative model with the measured F
+and C ends in diagonal pairs 88 % of the time (paper_checks/README.md). This check measures, in
+MD at ``edmd.Grains.paper`` (the paper's cell, uniform starts, 1200 periods, N = 3200 and 4200,
+:data:`FULL` seeds), what the model assumes:
+
+1. the pairs: the share of diagonal pairs among the two-trap finals, with its Wilson 95 %
+   interval, per N;
+2. that a compartment's outflow depends on its own filling only: in bins of n_i, the slopes of
+   the outflow X_i against the fillings of its two side neighbours (summed) and of its
+   diagonal neighbour (least squares in each bin, errors from resampling whole runs);
+3. that the shares c_ij of the outflow are fixed: the share going to one side neighbour and to
+   the diagonal one, by the states of source and target (gas below 0.15 of N, growing up to
+   0.35, a trap beyond), from each period's transitions (summed in each run as
+   ``moves`` and ``offered``, so the table stays small), errors from the spread of the runs;
+4. that the exchange is memoryless: the correlation of successive outflows of a compartment
+   about their mean at its filling (0 for the model's binomial draws).
+
+Every row is INFO: measurements for the model of the next stage (a model built from them,
+against MD's pairs). The quick mode (slow tier): N = 1200, seeds 1-2, 60 periods (bins of
+50 observations).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._common import DIAGONAL_PAIRS, PAPER_CELL, Check, Context, final_shares, pair_kind, recorded, regime
+from ._records import cell_summary, spec
+
+FULL = {"n": (3200, 4200), "seeds": tuple(range(1, 201)), "periods": 1200}
+QUICK = {"n": (1200,), "seeds": (1, 2), "periods": 60}
+#: Compartment states by their share of N: gas below GROWING, a trap from TRAP.
+STATES = ("gas", "growing", "trap")
+GROWING, TRAP = 0.15, 0.35
+#: Target kinds of a compartment's outflow: a side neighbour, the diagonal one.
+KINDS = ("side", "diagonal")
+#: Periods left out at the start of every run (the uniform start's relaxation).
+SKIP = 20
+#: Width of the bins of n_i for the outflow slopes [grains], and the observations a bin needs.
+BIN, MIN_OBS = 100, 2000
+RESAMPLES = 100
+
+
+def plan(ctx: Context) -> list:
+    """The runs: (N, seed, RunSpec)."""
+    q = QUICK if ctx.quick else FULL
+    return [(n, s, spec("cell", ctx.parameters(PAPER_CELL, n), s, q["periods"]))
+            for n in q["n"] for s in q["seeds"]]
+
+
+def states(fillings) -> np.ndarray:
+    """The state index (0 gas, 1 growing, 2 trap) of every compartment at every period."""
+    f = np.asarray(fillings, dtype=float)
+    return np.digitize(f / f[0].sum(), [GROWING, TRAP])
+
+
+def kind(i: int, j: int) -> int:
+    """0 when compartments i and j of the 2 x 2 cell are side neighbours, 1 when diagonal."""
+    return int(tuple(sorted((i, j))) in DIAGONAL_PAIRS)
+
+
+def pair_summary(run, rec: dict) -> dict:
+    """:func:`~paper_checks._records.cell_summary` and the shares' statistics of every period:
+    ``moves`` (3, 3, 2), grains moved from a source in state a to a target in state b of each
+    kind, and ``offered`` (3, 3, 2), the source's whole outflow summed over the same (period,
+    source, target) triples (so moves / offered is the share of a source's outflow that one
+    target of that kind takes)."""
+    out = cell_summary(run, rec)
+    f = np.asarray(rec["fillings"])
+    tr = np.asarray(rec["transitions"], dtype=np.int64)
+    st = states(f[:-1])
+    outflow = f[:-1] - np.diagonal(tr, axis1=1, axis2=2)
+    moves, offered = np.zeros((3, 3, 2), np.int64), np.zeros((3, 3, 2), np.int64)
+    K = f.shape[1]
+    for i in range(K):
+        for j in range(K):
+            if i != j:
+                np.add.at(moves, (st[:, i], st[:, j], kind(i, j)), tr[:, i, j])
+                np.add.at(offered, (st[:, i], st[:, j], kind(i, j)), outflow[:, i])
+    return {**out, "moves": moves, "offered": offered}
+
+
+def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a binomial share k / n."""
+    if n == 0:
+        return (math.nan, math.nan)
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return centre - half, centre + half
+
+
+def pairs(records) -> tuple[int, int]:
+    """(diagonal pairs, two-trap finals) of the records (regimes over the last 50 periods)."""
+    two = [final_shares(r) for r in records if regime(final_shares(r)) == "two traps"]
+    return sum(pair_kind(s) == "diagonal" for s in two), len(two)
+
+
+def neighbour_observations(records) -> dict:
+    """Per (period, compartment) after SKIP: n_i, X_i, the side neighbours' fillings summed,
+    the diagonal neighbour's filling, the run's index and the series' (run and compartment)."""
+    cols = {k: [] for k in ("n", "x", "side", "diagonal", "run", "series")}
+    for r, rec in enumerate(records):
+        f = np.asarray(rec["fillings"], dtype=float)[SKIP:-1]
+        x = np.asarray(rec["outflows"], dtype=float)[SKIP:]
+        K = f.shape[1]
+        for i in range(K):
+            side = [j for j in range(K) if j != i and kind(i, j) == 0]
+            diag = [j for j in range(K) if j != i and kind(i, j) == 1]
+            cols["n"].append(f[:, i])
+            cols["x"].append(x[:, i])
+            cols["side"].append(f[:, side].sum(axis=1))
+            cols["diagonal"].append(f[:, diag].sum(axis=1))
+            cols["run"].append(np.full(len(f), r))
+            cols["series"].append(np.full(len(f), r * K + i))
+    return {k: np.concatenate(v) for k, v in cols.items()}
+
+
+def _slopes(obs, idx):
+    A = np.column_stack([np.ones(idx.size)] + [obs[k][idx] - obs[k][idx].mean()
+                                                for k in ("n", "side", "diagonal")])
+    return np.linalg.lstsq(A, obs["x"][idx], rcond=None)[0]
+
+
+def outflow_slopes(obs, *, min_obs: int = MIN_OBS, seed: int = 1) -> list[dict]:
+    """In bins of n_i (BIN wide, ``min_obs`` observations or more): the mean outflow and the
+    least-squares slopes of X_i against n_i, the side fillings and the diagonal filling, each
+    with its standard error from RESAMPLES resamplings of whole runs."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for lo in np.arange(0, obs["n"].max() + BIN, BIN):
+        sel = np.flatnonzero((obs["n"] >= lo) & (obs["n"] < lo + BIN))
+        if sel.size < min_obs:
+            continue
+        coef = _slopes(obs, sel)
+        runs = obs["run"][sel]
+        ids = np.unique(runs)
+        if ids.size < 2:
+            continue
+        by_run = {r: sel[runs == r] for r in ids}
+        boot = np.array([_slopes(obs, np.concatenate([by_run[r] for r in rng.choice(ids, ids.size)]))
+                         for _ in range(RESAMPLES)])
+        err = boot.std(axis=0)
+        out.append({"bin": (float(lo), float(lo + BIN)), "count": int(sel.size), "mean": float(coef[0]),
+                    "own": (float(coef[1]), float(err[1])), "side": (float(coef[2]), float(err[2])),
+                    "diagonal": (float(coef[3]), float(err[3])),
+                    "spread": (float(obs["side"][sel].std()), float(obs["diagonal"][sel].std()))})
+    return out
+
+
+def conditioned_shares(records) -> dict:
+    """(share, standard error over runs, grains moved) of a source's outflow taken by one target,
+    per (source state, target state, kind), from the records' ``moves`` and ``offered``."""
+    moves = np.array([r["moves"] for r in records], dtype=float)
+    offered = np.array([r["offered"] for r in records], dtype=float)
+    total = moves.sum(axis=0) / np.maximum(offered.sum(axis=0), 1)
+    each = np.where(offered > 0, moves / np.maximum(offered, 1), np.nan)
+    n = np.sum(offered > 0, axis=0)
+    err = np.full(total.shape, np.nan)
+    for idx in zip(*np.nonzero(n >= 2)):
+        v = each[(slice(None),) + idx]
+        err[idx] = np.nanstd(v, ddof=1) / math.sqrt(n[idx])
+    return {"share": total, "error": err, "moved": moves.sum(axis=0)}
+
+
+def memory(obs) -> float:
+    """The correlation of successive outflows of one compartment about the mean outflow at its
+    filling (bins of BIN grains), over successive periods of one compartment's series."""
+    key = (obs["n"] // BIN).astype(int)
+    mean = {b: obs["x"][key == b].mean() for b in np.unique(key)}
+    resid = obs["x"] - np.array([mean[b] for b in key])
+    same = obs["series"][1:] == obs["series"][:-1]
+    a, b = resid[:-1][same], resid[1:][same]
+    return float(np.corrcoef(a, b)[0, 1])
+
+
+def run(ctx: Context) -> list[Check]:
+    runs = plan(ctx)
+    records, row = recorded(ctx, "fig4_pairs", [r[2] for r in runs], reduce=pair_summary)
+    found = [(n, s, rec) for (n, s, _r), rec in zip(runs, records) if rec is not None]
+    rows = [row]
+    if not found:
+        return rows
+    ns = sorted({n for n, *_ in found})
+    for n in ns:
+        recs = [rec for nn, _s, rec in found if nn == n]
+        k, total = pairs(recs)
+        lo, hi = wilson(k, total)
+        rows.append(Check("fig4_pairs", f"N = {n}: diagonal pairs among the two-trap finals (MD)",
+                          (k, total), "mostly diagonal (Fig. 4)", "Wilson 95 % interval", "INFO",
+                          note=f"share {k / total if total else math.nan:.2f} ({lo:.2f}-{hi:.2f}); a "
+                          f"random pair 1/3; {len(recs)} runs"))
+    all_recs = [rec for *_, rec in found]
+    obs = neighbour_observations(all_recs)
+    slopes = outflow_slopes(obs, min_obs=50 if ctx.quick else MIN_OBS)
+    for b in slopes:
+        rows.append(Check("fig4_pairs", f"outflow X_i at n_i = {b['bin'][0]:g}-{b['bin'][1]:g}: slopes "
+                          "against the side neighbours' and the diagonal one's fillings [1e-3]",
+                          (1e3 * b["side"][0], 1e3 * b["diagonal"][0]), "0 (the model: X_i = F(n_i))",
+                          "standard errors from resampling runs", "INFO",
+                          note=f"+- {1e3 * b['side'][1]:.2f}, {1e3 * b['diagonal'][1]:.2f}; <X_i> "
+                          f"{b['mean']:.2f}; a spread of the side fillings moves X_i by "
+                          f"{100 * b['side'][0] * b['spread'][0] / b['mean']:+.1f} %; {b['count']} "
+                          "observations"))
+    shares = conditioned_shares(all_recs)
+    for a in range(3):
+        for kd, name in enumerate(KINDS):
+            values = [(STATES[b], shares["share"][a, b, kd], shares["error"][a, b, kd])
+                      for b in range(3) if shares["moved"][a, b, kd] >= 100]
+            if values:
+                rows.append(Check("fig4_pairs", f"share of a {STATES[a]} compartment's outflow "
+                                  f"taken by one {name} neighbour, by its state",
+                                  "; ".join(f"{s}: {v:.3f} +- {e:.3f}" for s, v, e in values),
+                                  "0.46 side, 0.08 diagonal (Eq. 10), fixed", "errors from the runs",
+                                  "INFO"))
+    rows.append(Check("fig4_pairs", "correlation of successive outflows about their mean at the filling",
+                      memory(obs), "0 (the model's binomial draws)", "one compartment, successive periods",
+                      "INFO"))
+    ctx.save(plot(found, slopes, shares), "fig4_pairs")
+    return rows
+
+
+def plot(found, slopes, shares):
+    """The diagonal share per N with its interval, the outflow slopes against n_i and the
+    conditioned diagonal shares; returns the Figure."""
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8), layout="constrained")
+    ax = axes[0]
+    for n in sorted({n for n, *_ in found}):
+        k, total = pairs([rec for nn, _s, rec in found if nn == n])
+        if total:
+            lo, hi = wilson(k, total)
+            ax.errorbar([n], [k / total], [[k / total - lo], [hi - k / total]], fmt="o", capsize=4,
+                        label=f"N = {n}: {k} of {total}")
+    ax.axhline(1 / 3, color="0.5", ls=":", label="a random pair")
+    ax.set_ylim(0, 1)
+    ax.set_xlabel("N")
+    ax.set_ylabel("diagonal pairs among two-trap finals")
+    ax.legend(fontsize="x-small")
+    ax = axes[1]
+    x = [np.mean(b["bin"]) for b in slopes]
+    for key, label in (("side", "side neighbours (summed)"), ("diagonal", "diagonal neighbour")):
+        ax.errorbar(x, [1e3 * b[key][0] for b in slopes], [1e3 * b[key][1] for b in slopes], fmt="o-",
+                    ms=3, capsize=2, label=label)
+    ax.axhline(0, color="0.3", lw=0.8)
+    ax.set_xlabel("n_i (bins of 100)")
+    ax.set_ylabel("dX_i / d(neighbour filling) [1e-3]")
+    ax.set_title("does the outflow see the neighbours?", fontsize="small")
+    ax.legend(fontsize="x-small")
+    ax = axes[2]
+    for kd, (name, marker) in enumerate(zip(KINDS, ("o", "s"))):
+        for a in range(3):
+            ok = [b for b in range(3) if shares["moved"][a, b, kd] >= 100]
+            ax.errorbar([b + 0.08 * a for b in ok], [shares["share"][a, b, kd] for b in ok],
+                        [shares["error"][a, b, kd] for b in ok], fmt=marker + "-", color=f"C{a}",
+                        mfc="none" if kd else None, capsize=2,
+                        label=f"from a {STATES[a]} compartment to a {name} one")
+    ax.set_xticks(range(3), [f"target {s}" for s in STATES])
+    ax.set_ylabel("share of the source's outflow")
+    ax.legend(fontsize="xx-small")
+    return fig

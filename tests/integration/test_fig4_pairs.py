@@ -1,0 +1,67 @@
+"""The paper check ``fig4_pairs`` (issue: Fig. 4's diagonal traps): its measures on synthetic
+records with known answers; its quick mode in the slow tier."""
+import math
+
+import numpy as np
+import pytest
+
+from paper_checks import fig4_pairs as fp
+from paper_checks._common import Context
+
+
+def _record(fillings, transitions):
+    return {"fillings": np.asarray(fillings), "transitions": np.asarray(transitions), "stats": {}}
+
+
+def test_pair_summary_counts_moves_by_the_states_of_source_and_target():
+    # 100 grains: compartment 0 a trap (60), 1 and 2 its side neighbours, 3 its diagonal one
+    f = np.array([[60, 20, 10, 10], [54, 23, 12, 11]])
+    tr = np.zeros((1, 4, 4), int)
+    tr[0] = np.diag([54, 20, 10, 10])
+    tr[0, 0, 1], tr[0, 0, 2], tr[0, 0, 3] = 3, 2, 1                  # 6 leave the trap
+    out = fp.pair_summary(None, _record(f, tr))
+    assert out["outflows"].tolist() == [[6, 0, 0, 0]]
+    trap, growing, gas = 2, 1, 0
+    assert out["moves"][trap, growing, 0] == 3                        # to compartment 1 (0.20)
+    assert out["moves"][trap, gas, 0] == 2 and out["moves"][trap, gas, 1] == 1
+    assert out["offered"][trap, growing, 0] == 6 and out["offered"][trap, gas, 0] == 6
+    assert out["offered"][trap, gas, 1] == 6 and out["moves"].sum() == 6
+    shares = fp.conditioned_shares([out])
+    assert shares["share"][trap, gas, 1] == pytest.approx(1 / 6)
+    assert fp.kind(0, 3) == 1 and fp.kind(1, 2) == 1 and fp.kind(0, 1) == 0
+
+
+def test_wilson_interval():
+    lo, hi = fp.wilson(28, 102)
+    assert lo == pytest.approx(0.197, abs=2e-3) and hi == pytest.approx(0.368, abs=2e-3)
+    assert all(math.isnan(v) for v in fp.wilson(0, 0))
+
+
+def test_outflow_slopes_find_a_dependence_on_the_neighbours_and_none_where_there_is_none():
+    rng = np.random.default_rng(2)
+    records = []
+    for _ in range(12):
+        shares = rng.dirichlet([2.0] * 4, size=401)              # side and diagonal vary apart
+        f = np.rint(4000 * shares)
+        x = np.empty((400, 4))
+        for i in range(4):
+            side = f[:-1, [j for j in range(4) if j != i and fp.kind(i, j) == 0]].sum(axis=1)
+            x[:, i] = rng.poisson(np.clip(0.01 * f[:-1, i] - 0.002 * (side - 2000), 0, None))
+        records.append({"fillings": f, "outflows": x})
+    obs = fp.neighbour_observations(records)
+    slopes = fp.outflow_slopes(obs, min_obs=500)
+    assert len(slopes) >= 5
+    for b in slopes:
+        assert abs(b["side"][0] + 0.002) < 4 * b["side"][1] + 2e-4, b
+        assert abs(b["diagonal"][0]) < 4 * b["diagonal"][1] + 2e-4, b
+        assert b["own"][0] == pytest.approx(0.01, abs=4 * b["own"][1] + 1e-3)
+    assert abs(fp.memory(obs)) < 0.05                           # independent draws
+
+
+@pytest.mark.slow
+def test_quick_check(tmp_path):
+    rows = fp.run(Context(out=tmp_path, quick=True, jobs=1))
+    assert rows[0].passed and rows[0].ours == 2
+    assert all(r.status in ("PASS", "INFO") for r in rows)
+    assert any("taken by one diagonal neighbour" in r.quantity for r in rows)
+    assert (tmp_path / "fig4_pairs.png").stat().st_size > 0

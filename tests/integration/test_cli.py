@@ -425,13 +425,15 @@ def test_out_of_range_gravity_and_layouts_name_what_the_user_typed(tmp_path):
 def test_ctrl_c_stops_a_run_at_once_and_names_its_file(tmp_path):
     out = tmp_path / "long.h5"
     cmd = [EXE] if EXE else [sys.executable, "-m", "edmd.cli"]
-    proc = subprocess.Popen(cmd + ["run", "--grains", "2000", "--periods", "2000", "--seed", "1",
+    # a run far longer than the test (a loaded machine must not finish it before the signal)
+    proc = subprocess.Popen(cmd + ["run", "--grains", "2000", "--periods", "100000", "--seed", "1",
                                    "--out", str(out), "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 120
-        while not out.exists() and time.monotonic() < deadline:
+        deadline = time.monotonic() + 300
+        while not out.exists() and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.05)
+        assert out.exists() and proc.poll() is None, "the run wrote no start checkpoint"
         time.sleep(1.0)                                   # inside the first periods
         proc.send_signal(signal.SIGINT)
         t0 = time.monotonic()

@@ -150,7 +150,8 @@ def test_event_contacts_and_soft_overlaps_describe_the_same_surfaces(layout, u, 
     partition faces and edges, pistons) lies at distance R from that surface as
     surface_distance sees it, no surface is closer than R on the way, the grain approaches
     along the engine's normal, and the soft engine, given the grain 1 um beyond the contact,
-    pushes it back along that normal with exactly the overlap's force."""
+    pushes it back along that normal with exactly the overlap's force (where no other surface
+    is within 2 um of touching)."""
     cell = LAYOUTS[layout]
     geom = cell.kernel_array()
     lx, ly = cell.extent
@@ -184,6 +185,10 @@ def test_event_contacts_and_soft_overlaps_describe_the_same_surfaces(layout, u, 
     assert np.dot(v - wall_v, n) > 0                   # approaching
     if kind != ph.EV_PISTON:
         np.testing.assert_array_equal(sf.wall_normal(*p, kind, code, geom), n)
+    # a contact that ties with another surface (a grain touching two partitions where they
+    # cross) has no single normal: the soft engine then pushes along both
+    assume(sum(sf.surface_distance(k, c, *p, geom, zb, zt)[0] < R + 2e-6
+               for k, c in _all_surfaces(geom)) == 1)
     acc = _soft_push(geom, p, t, n)
     np.testing.assert_allclose(acc, -1e-6 * n, rtol=1e-6, atol=1e-15)
 

@@ -10,9 +10,10 @@ MD at ``edmd.Grains.paper`` (the paper's cell, uniform starts, 1200 periods, N =
 
 1. the pairs: the share of diagonal pairs among the two-trap finals, with its Wilson 95 %
    interval, per N;
-2. that a compartment's outflow depends on its own filling only: in bins of n_i, the slopes of
-   the outflow X_i against the fillings of its two side neighbours (summed) and of its
-   diagonal neighbour (least squares in each bin, errors from resampling whole runs);
+2. that a compartment's outflow depends on its own filling only: in bins of n_i, the slope of
+   the outflow X_i against the filling of its two side neighbours (summed) at fixed N, i.e.
+   for a grain moved from the diagonal neighbour to a side one (least squares in each bin,
+   errors from resampling whole runs);
 3. that the shares c_ij of the outflow are fixed: the share going to one side neighbour and to
    the diagonal one, by the states of source and target (gas below 0.15 of N, growing up to
    0.35, a trap beyond), from each period's transitions (summed in each run as
@@ -123,15 +124,21 @@ def neighbour_observations(records) -> dict:
 
 
 def _slopes(obs, idx):
-    A = np.column_stack([np.ones(idx.size)] + [obs[k][idx] - obs[k][idx].mean()
-                                                for k in ("n", "side", "diagonal")])
-    return np.linalg.lstsq(A, obs["x"][idx], rcond=None)[0]
+    """(mean X, dX/dn_i, dX/dn_side) by least squares at fixed N (its column only where the
+    observations hold several N): the side slope is that of a grain moved from the diagonal
+    neighbour to a side one, since n_i + side + diagonal = N."""
+    cols = [np.ones(idx.size)] + [obs[k][idx] - obs[k][idx].mean() for k in ("n", "side")]
+    total = obs["n"][idx] + obs["side"][idx] + obs["diagonal"][idx]
+    if np.ptp(total) > 0:
+        cols.append(total - total.mean())
+    return np.linalg.lstsq(np.column_stack(cols), obs["x"][idx], rcond=None)[0][:3]
 
 
 def outflow_slopes(obs, *, min_obs: int = MIN_OBS, seed: int = 1) -> list[dict]:
     """In bins of n_i (BIN wide, ``min_obs`` observations or more): the mean outflow and the
-    least-squares slopes of X_i against n_i, the side fillings and the diagonal filling, each
-    with its standard error from RESAMPLES resamplings of whole runs."""
+    least-squares slopes of X_i against n_i and against the side neighbours' fillings at fixed
+    N (:func:`_slopes`), each with its standard error from RESAMPLES resamplings of whole
+    runs, and the spread of the side fillings in the bin."""
     rng = np.random.default_rng(seed)
     out = []
     for lo in np.arange(0, obs["n"].max() + BIN, BIN):
@@ -149,8 +156,7 @@ def outflow_slopes(obs, *, min_obs: int = MIN_OBS, seed: int = 1) -> list[dict]:
         err = boot.std(axis=0)
         out.append({"bin": (float(lo), float(lo + BIN)), "count": int(sel.size), "mean": float(coef[0]),
                     "own": (float(coef[1]), float(err[1])), "side": (float(coef[2]), float(err[2])),
-                    "diagonal": (float(coef[3]), float(err[3])),
-                    "spread": (float(obs["side"][sel].std()), float(obs["diagonal"][sel].std()))})
+                    "spread": float(obs["side"][sel].std())})
     return out
 
 
@@ -200,14 +206,13 @@ def run(ctx: Context) -> list[Check]:
     obs = neighbour_observations(all_recs)
     slopes = outflow_slopes(obs, min_obs=50 if ctx.quick else MIN_OBS)
     for b in slopes:
-        rows.append(Check("fig4_pairs", f"outflow X_i at n_i = {b['bin'][0]:g}-{b['bin'][1]:g}: slopes "
-                          "against the side neighbours' and the diagonal one's fillings [1e-3]",
-                          (1e3 * b["side"][0], 1e3 * b["diagonal"][0]), "0 (the model: X_i = F(n_i))",
-                          "standard errors from resampling runs", "INFO",
-                          note=f"+- {1e3 * b['side'][1]:.2f}, {1e3 * b['diagonal'][1]:.2f}; <X_i> "
-                          f"{b['mean']:.2f}; a spread of the side fillings moves X_i by "
-                          f"{100 * b['side'][0] * b['spread'][0] / b['mean']:+.1f} %; {b['count']} "
-                          "observations"))
+        rows.append(Check("fig4_pairs", f"outflow X_i at n_i = {b['bin'][0]:g}-{b['bin'][1]:g}: slope "
+                          "against the side neighbours' filling at fixed N [1e-3 per grain]",
+                          1e3 * b["side"][0], "0 (the model: X_i = F(n_i))",
+                          "standard error from resampling runs", "INFO",
+                          note=f"+- {1e3 * b['side'][1]:.2f}; <X_i> {b['mean']:.2f}; the side fillings' "
+                          f"spread ({b['spread']:.0f}) moves X_i by "
+                          f"{100 * b['side'][0] * b['spread'] / b['mean']:+.1f} %; {b['count']} observations"))
     shares = conditioned_shares(all_recs)
     for a in range(3):
         for kd, name in enumerate(KINDS):
@@ -245,12 +250,11 @@ def plot(found, slopes, shares):
     ax.legend(fontsize="x-small")
     ax = axes[1]
     x = [np.mean(b["bin"]) for b in slopes]
-    for key, label in (("side", "side neighbours (summed)"), ("diagonal", "diagonal neighbour")):
-        ax.errorbar(x, [1e3 * b[key][0] for b in slopes], [1e3 * b[key][1] for b in slopes], fmt="o-",
-                    ms=3, capsize=2, label=label)
+    ax.errorbar(x, [1e3 * b["side"][0] for b in slopes], [1e3 * b["side"][1] for b in slopes], fmt="o-",
+                ms=3, capsize=2, label="a grain from the diagonal to a side neighbour")
     ax.axhline(0, color="0.3", lw=0.8)
     ax.set_xlabel("n_i (bins of 100)")
-    ax.set_ylabel("dX_i / d(neighbour filling) [1e-3]")
+    ax.set_ylabel("dX_i / dn_side at fixed N [1e-3]")
     ax.set_title("does the outflow see the neighbours?", fontsize="small")
     ax.legend(fontsize="x-small")
     ax = axes[2]

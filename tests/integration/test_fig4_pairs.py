@@ -38,6 +38,8 @@ def test_wilson_interval():
 
 
 def test_outflow_slopes_find_a_dependence_on_the_neighbours_and_none_where_there_is_none():
+    # one N (4000), as in one MD run: the slope is that of a grain moved from the diagonal
+    # neighbour to a side one
     rng = np.random.default_rng(2)
     records = []
     for _ in range(12):
@@ -46,15 +48,20 @@ def test_outflow_slopes_find_a_dependence_on_the_neighbours_and_none_where_there
         x = np.empty((400, 4))
         for i in range(4):
             side = f[:-1, [j for j in range(4) if j != i and fp.kind(i, j) == 0]].sum(axis=1)
-            x[:, i] = rng.poisson(np.clip(0.01 * f[:-1, i] - 0.002 * (side - 2000), 0, None))
+            x[:, i] = rng.poisson(1 + 0.05 * f[:-1, i] - 0.0002 * (side - 2000))   # > 0: side <= 4000
         records.append({"fillings": f, "outflows": x})
     obs = fp.neighbour_observations(records)
     slopes = fp.outflow_slopes(obs, min_obs=500)
     assert len(slopes) >= 5
     for b in slopes:
-        assert abs(b["side"][0] + 0.002) < 4 * b["side"][1] + 2e-4, b
-        assert abs(b["diagonal"][0]) < 4 * b["diagonal"][1] + 2e-4, b
-        assert b["own"][0] == pytest.approx(0.01, abs=4 * b["own"][1] + 1e-3)
+        assert abs(b["side"][0] + 0.0002) < 4 * b["side"][1] + 5e-5, b
+        assert b["own"][0] == pytest.approx(0.05, abs=4 * b["own"][1] + 1e-3)
+    # the same without the dependence: no slope
+    for rec in records:
+        f = rec["fillings"]
+        rec["outflows"] = rng.poisson(0.05 * f[:-1]).astype(float)
+    for b in fp.outflow_slopes(fp.neighbour_observations(records), min_obs=500):
+        assert abs(b["side"][0]) < 4 * b["side"][1] + 5e-5, b
     assert abs(fp.memory(obs)) < 0.05                           # independent draws
 
 

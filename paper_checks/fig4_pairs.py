@@ -21,9 +21,13 @@ MD at ``edmd.Grains.paper`` (the paper's cell, uniform starts, 1200 periods, N =
 4. that the exchange is memoryless: the correlation of successive outflows of a compartment
    about their mean at its filling (0 for the model's binomial draws).
 
-Every row is INFO: measurements for the model of the next stage (a model built from them,
-against MD's pairs). The quick mode (slow tier): N = 1200, seeds 1-2, 60 periods (bins of
-50 observations).
+Then three models built from these MD runs only, iterated from uniform starts
+(:data:`REALISATIONS` realisations, MD's periods; binomial outflows): the outflow per grain
+measured against n_i alone (the reduced model's assumption), against n_i and the side
+neighbours' filling, and the latter with the shares measured for each state of the source;
+their diagonal share among two-trap finals against MD's Wilson interval (the issue's goal),
+asserted once MD has :data:`MIN_FINALS` two-trap finals at that N. The measurements are INFO.
+The quick mode (slow tier): N = 1200, seeds 1-2, 60 periods (bins of 50 observations).
 """
 from __future__ import annotations
 
@@ -31,7 +35,7 @@ import math
 
 import numpy as np
 
-from ._common import DIAGONAL_PAIRS, PAPER_CELL, Check, Context, final_shares, pair_kind, recorded, regime
+from ._common import DIAGONAL_PAIRS, PAPER_CELL, Check, Context, final_shares, pair_kind, recorded, regime, verdict
 from ._records import cell_summary, spec
 
 FULL = {"n": (3200, 4200), "seeds": tuple(range(1, 201)), "periods": 1200}
@@ -186,6 +190,77 @@ def memory(obs) -> float:
     return float(np.corrcoef(a, b)[0, 1])
 
 
+#: The models, from the MD runs only: the outflow per grain measured against n_i alone (the
+#: reduced model's assumption), against n_i and the side neighbours' filling, and the latter
+#: with the shares of the outflow measured for each state of the source.
+MODELS = ("own filling", "own and side fillings", "own and side fillings, shares by state")
+#: Bins of the model tables [grains]: n_i, and the side neighbours' filling.
+TABLE_BINS = (50, 200)
+REALISATIONS = 1000
+#: MD's two-trap finals from which the models are held to MD's interval (the issue's 100).
+MIN_FINALS = 100
+
+
+def outflow_table(obs, with_side: bool):
+    """The measured outflow as a law: (n_i, side) -> X_i, from a table of the outflow per
+    grain in bins of n_i (and of the side filling), linear between the bins
+    (``reduced.TabulatedSpeciesFlux``, the side filling standing for a second "species" that
+    never leaves)."""
+    import reduced
+    from reduced.species import SpeciesOutflows
+    if with_side:
+        n = np.column_stack([obs["n"], obs["side"]])
+        x = np.column_stack([obs["x"], np.zeros_like(obs["x"])])
+        edges = [np.arange(0, n[:, k].max() + w, w) for k, w in enumerate(TABLE_BINS)]
+    else:
+        n, x = obs["n"][:, None], obs["x"][:, None]
+        edges = [np.arange(0, n.max() + TABLE_BINS[0], TABLE_BINS[0])]
+    table = reduced.TabulatedSpeciesFlux.from_outflows(SpeciesOutflows(n=n, x=x), edges, min_count=20)
+
+    def law(n_i, side):
+        q = np.column_stack([n_i, side]) if with_side else np.asarray(n_i, float)[:, None]
+        return table(q)[:, 0]
+
+    return law
+
+
+def iterate(law, shares, n_grains: int, periods: int, *, realisations: int = REALISATIONS,
+            seed: int = 1) -> np.ndarray:
+    """(realisations, periods + 1, 4) fillings of the 2 x 2 cell from uniform random starts:
+    each period compartment i sends X_i ~ B(n_i, law(n_i, side_i) / n_i) grains, split among
+    its two side neighbours and its diagonal one in ``shares`` (side, diagonal) of one
+    neighbour each, or (3, 2) such shares by the source's state (a multinomial draw)."""
+    rng = np.random.default_rng(seed)
+    side_of = [[j for j in range(4) if j != i and kind(i, j) == 0] for i in range(4)]
+    targets = [side_of[i] + [3 - i] for i in range(4)]
+    shares = np.broadcast_to(np.asarray(shares, float), (3, 2))
+    split = np.column_stack([shares[:, 0], shares[:, 0], shares[:, 1]])
+    split /= split.sum(axis=1, keepdims=True)                       # (state, target)
+    n = rng.multinomial(n_grains, [0.25] * 4, size=realisations)
+    out = np.empty((realisations, periods + 1, 4), np.int32)
+    out[:, 0] = n
+    for t in range(periods):
+        side = np.stack([n[:, side_of[i]].sum(axis=1) for i in range(4)], axis=1)
+        x = law(n.ravel().astype(float), side.ravel().astype(float)).reshape(n.shape)
+        p = np.divide(x, n, out=np.zeros_like(x), where=n > 0)
+        leave = rng.binomial(n, np.clip(p, 0.0, 1.0))
+        state = np.digitize(n / n_grains, [GROWING, TRAP])
+        new = n - leave
+        for i in range(4):
+            moved = rng.multinomial(leave[:, i], split[state[:, i]])
+            for k, j in enumerate(targets[i]):
+                new[:, j] += moved[:, k]
+        n = new
+        out[:, t + 1] = n
+    return out
+
+
+def model_pairs(law, shares, n_grains: int, periods: int) -> tuple[int, int]:
+    """(diagonal pairs, two-trap finals) of the iterated law (as :func:`pairs` reads MD)."""
+    runs = iterate(law, shares, n_grains, periods)
+    return pairs([{"fillings": r} for r in runs])
+
+
 def run(ctx: Context) -> list[Check]:
     runs = plan(ctx)
     records, row = recorded(ctx, "fig4_pairs", [r[2] for r in runs], reduce=pair_summary)
@@ -224,6 +299,31 @@ def run(ctx: Context) -> list[Check]:
                                   "; ".join(f"{s}: {v:.3f} +- {e:.3f}" for s, v, e in values),
                                   "0.46 side, 0.08 diagonal (Eq. 10), fixed", "errors from the runs",
                                   "INFO"))
+    moved = shares["moved"]
+    offered = np.sum([np.asarray(r["offered"], float) for r in all_recs], axis=0)
+    overall = moved.sum(axis=(0, 1)) / offered.sum(axis=(0, 1))              # (kind,)
+    by_state = moved.sum(axis=1) / np.maximum(offered.sum(axis=1), 1)       # (source state, kind)
+    by_state = np.where(offered.sum(axis=1) > 0, by_state, overall)
+    model = {}
+    for name, with_side, split in zip(MODELS, (False, True, True), (overall, overall, by_state)):
+        law = outflow_table(obs, with_side)
+        for n in ns:
+            periods = len(found[0][2]["fillings"]) - 1
+            k, total = model_pairs(law, split, n, periods)
+            model[(name, n)] = (k, total)
+            lo, hi = wilson(k, total)
+            md_k, md_total = pairs([rec for nn, _s, rec in found if nn == n])
+            md_lo, md_hi = wilson(md_k, md_total)
+            enough = md_total >= MIN_FINALS and total > 0
+            rows.append(Check("fig4_pairs", f"N = {n}: diagonal pairs among the two-trap finals, the "
+                              f"model of the {name} against MD", (k, total), (md_k, md_total),
+                              f"the model's share inside MD's Wilson 95 % interval (from {MIN_FINALS} "
+                              "MD finals)", verdict(md_lo <= k / total <= md_hi) if enough else "INFO",
+                              note=f"model {k / total if total else math.nan:.2f} ({lo:.2f}-{hi:.2f}) of "
+                              f"{REALISATIONS} realisations; MD {md_k / md_total if md_total else math.nan:.2f} "
+                              f"({md_lo:.2f}-{md_hi:.2f}); shares (side, diagonal) "
+                              + ("; ".join(f"{STATES[a]} {split[a][0]:.3f}, {split[a][1]:.3f}" for a in range(3))
+                                 if np.ndim(split) == 2 else f"{split[0]:.3f}, {split[1]:.3f}")))
     rows.append(Check("fig4_pairs", "correlation of successive outflows about their mean at the filling",
                       memory(obs), "0 (the model's binomial draws)", "one compartment, successive periods",
                       "INFO"))

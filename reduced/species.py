@@ -231,8 +231,15 @@ class TabulatedSpeciesFlux(SpeciesFlux):
         centres, per_grain = np.asarray(centres, float), np.asarray(per_grain, float)
         S = centres.shape[1]
         self.centres, self.per_grain = centres, per_grain
-        linear = LinearNDInterpolator(centres, per_grain) if len(centres) > S else None
-        nearest = NearestNDInterpolator(centres, per_grain)
+        if S == 1:                      # one filling: linear in it, the end bins' values beyond
+            order = np.argsort(centres[:, 0])
+            x, y = centres[order, 0], per_grain[order]
+
+            def linear(flat):
+                return np.stack([np.interp(flat[:, 0], x, y[:, s]) for s in range(y.shape[1])], axis=-1)
+        else:
+            linear = LinearNDInterpolator(centres, per_grain) if len(centres) > S else None
+        nearest = NearestNDInterpolator(centres, per_grain) if S > 1 else None
 
         def outflow(n):
             flat = n.reshape(-1, S)

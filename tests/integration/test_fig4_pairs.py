@@ -72,3 +72,28 @@ def test_quick_check(tmp_path):
     assert all(r.status in ("PASS", "INFO") for r in rows)
     assert any("taken by one diagonal neighbour" in r.quantity for r in rows)
     assert (tmp_path / "fig4_pairs.png").stat().st_size > 0
+
+
+def test_the_models_iteration_keeps_the_grains_and_stays_a_gas_when_the_law_is_one():
+    law = lambda n, side: 0.1 * n                                   # noqa: E731 (a gas)
+    runs = fp.iterate(law, (0.46, 0.08), 4000, 30, realisations=50, seed=3)
+    assert runs.shape == (50, 31, 4)
+    np.testing.assert_array_equal(runs.sum(axis=2), 4000)
+    assert np.abs(runs[:, -1] / 4000 - 0.25).max() < 0.05          # stays homogeneous
+    assert fp.pairs([{"fillings": r} for r in runs]) == (0, 0)
+    # shares given by the source's state, all alike, are the shares given once
+    same = fp.iterate(law, np.array([[0.46, 0.08]] * 3), 4000, 30, realisations=50, seed=3)
+    np.testing.assert_array_equal(same, runs)
+
+
+def test_the_outflow_table_is_the_measured_outflow():
+    rng = np.random.default_rng(4)
+    n = rng.uniform(0, 2000, 40000)
+    side = rng.uniform(0, 3000, n.size)
+    obs = {"n": n, "side": side, "x": 0.01 * n * (1 - side / 6000)}
+    own = fp.outflow_table(obs, with_side=False)
+    both = fp.outflow_table(obs, with_side=True)
+    q = np.array([500.0, 1500.0])
+    np.testing.assert_allclose(own(q, np.zeros(2)), 0.01 * q * (1 - 1500 / 6000), rtol=0.03)
+    np.testing.assert_allclose(both(q, np.array([600.0, 2400.0])), 0.01 * q * (1 - np.array([0.1, 0.4])),
+                               rtol=0.03)

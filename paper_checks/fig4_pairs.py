@@ -327,22 +327,33 @@ def run(ctx: Context) -> list[Check]:
     rows.append(Check("fig4_pairs", "correlation of successive outflows about their mean at the filling",
                       memory(obs), "0 (the model's binomial draws)", "one compartment, successive periods",
                       "INFO"))
-    ctx.save(plot(found, slopes, shares), "fig4_pairs")
+    ctx.save(plot(found, slopes, shares, model), "fig4_pairs")
     return rows
 
 
-def plot(found, slopes, shares):
-    """The diagonal share per N with its interval, the outflow slopes against n_i and the
-    conditioned diagonal shares; returns the Figure."""
+def plot(found, slopes, shares, model):
+    """The diagonal share per N with its interval (MD and the models), the outflow slopes
+    against n_i and the conditioned shares; returns the Figure."""
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 3, figsize=(14, 3.8), layout="constrained")
     ax = axes[0]
-    for n in sorted({n for n, *_ in found}):
+    ns = sorted({n for n, *_ in found})
+    for n in ns:
+        first = n == ns[0]
         k, total = pairs([rec for nn, _s, rec in found if nn == n])
         if total:
             lo, hi = wilson(k, total)
             ax.errorbar([n], [k / total], [[k / total - lo], [hi - k / total]], fmt="o", capsize=4,
-                        label=f"N = {n}: {k} of {total}")
+                        color="k", label="MD" if first else None)
+            ax.annotate(f"{k} of {total}", (n, hi), textcoords="offset points", xytext=(0, 4),
+                        ha="center", fontsize="x-small")
+        for m, name in enumerate(MODELS):
+            k, total = model.get((name, n), (0, 0))
+            if total:
+                lo, hi = wilson(k, total)
+                ax.errorbar([n + 60 * (m + 1)], [k / total], [[k / total - lo], [hi - k / total]],
+                            fmt="s", ms=4, capsize=3, color=f"C{m}",
+                            label=f"model: {name}" if first else None)
     ax.axhline(1 / 3, color="0.5", ls=":", label="a random pair")
     ax.set_ylim(0, 1)
     ax.set_xlabel("N")

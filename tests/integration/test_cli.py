@@ -426,9 +426,12 @@ def test_ctrl_c_stops_a_run_at_once_and_names_its_file(tmp_path):
     out = tmp_path / "long.h5"
     cmd = [EXE] if EXE else [sys.executable, "-m", "edmd.cli"]
     # a run far longer than the test (a loaded machine must not finish it before the signal)
+    # the child takes Ctrl-C as at a terminal even when this test runs in a background job
+    # (which a non-interactive shell starts with SIGINT ignored, and children inherit that)
     proc = subprocess.Popen(cmd + ["run", "--grains", "2000", "--periods", "100000", "--seed", "1",
                                    "--out", str(out), "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 300
         while not out.exists() and time.monotonic() < deadline and proc.poll() is None:

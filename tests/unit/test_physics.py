@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 import edmd
@@ -157,6 +157,9 @@ def _collide_unequal(v1, v2, w1, w2, n, eps, mu, beta0, m1, m2, r1, r2):
 @settings(max_examples=300, deadline=None)
 @given(vec, vec, vec, vec, vec, st.floats(0.05, 1.0), st.floats(0.0, 2.0), st.floats(-1, 1),
        masses, masses, radii, radii)
+@example(v1=(0.0, 1.0, 0.0), v2=(0.0, -1.0, 0.0), w1=(0.0, 0.0, 0.0), w2=(0.0, 0.0, 0.0),
+         nraw=(0.0, 6.220191400838161e-14, 0.0001), eps=1.0, mu=1.0, beta0=0.0, m1=1.0, m2=1.0,
+         r1=0.001953125, r2=0.001953125)          # grazing and sliding: p_n ~ 1e-9 of m |v|
 def test_unequal_collision_conserves_momentum_and_angular_momentum_about_the_contact(
         v1, v2, w1, w2, nraw, eps, mu, beta0, m1, m2, r1, r2):
     """Momentum, and each sphere's angular momentum about the contact point (the impulse acts
@@ -210,7 +213,10 @@ def test_unequal_collision_conserves_momentum_and_angular_momentum_about_the_con
     assert lost == pytest.approx(normal_loss + tangential_loss, rel=1e-9, abs=1e-13 * e0)
     p = m1 * (vel[0] - v[0])
     p_n = p @ n
-    assert np.linalg.norm(p - p_n * n) <= mu * abs(p_n) * (1 + 1e-9) + 1e-13 * np.linalg.norm(p)
+    # p is a difference of velocities: its rounding is of the order of eps_machine m1 |v|, which
+    # a grazing contact (p_n ~ 1e-9 m1 |v|) does not dwarf
+    rounding = 1e-14 * m1 * (1 + np.abs(v).max())
+    assert np.linalg.norm(p - p_n * n) <= mu * abs(p_n) * (1 + 1e-9) + 1e-13 * np.linalg.norm(p) + rounding
 
 
 def test_equal_masses_take_the_arithmetic_of_identical_grains():

@@ -172,6 +172,8 @@ class Mixture:
         take each species' own ``wall_restitution`` (default its ``restitution``),
         ``friction`` and ``tangential_restitution``.
 
+    Notes
+    -----
     The TC time of a pair is the mean of the two species' ``tc`` when both give one, the one
     given when only one does, and otherwise the pair's soft-sphere contact duration
     (:meth:`soft_contact`); a grain against a wall uses its species' own pair's.

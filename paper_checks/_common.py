@@ -200,24 +200,26 @@ def run_cells(ctx: Context, group: str, specs, *, n_periods: int) -> list:
     return [(p, s, store.get(r)) for (p, s), r in zip(specs, runs)]
 
 
-def recorded(ctx: Context, name: str, runs, *, reduce=None) -> tuple[list, Check]:
-    """The records of the :class:`~paper_checks._records.RunSpec` ``runs`` of check ``name``
-    (computed unless ``--cached``, in ``out/runs/<name>-<mode>``, read from the compact table
-    ``out/<name>-<mode>-records.npz`` when it holds them; ``--pack`` writes that table), in
-    their order (None: not on record), and the check's "runs on record" row. ``reduce``: what
-    the table keeps of a record (:func:`~paper_checks._records.keep_all` by default)."""
+def recorded(ctx: Context, name: str, plan, *, reduce=None) -> tuple[list, Check]:
+    """The runs of check ``name`` on record, and its "runs on record" row. ``plan``: tuples
+    whose last entry is the :class:`~paper_checks._records.RunSpec` (the others say what the
+    run is, e.g. N and seed); returned are the tuples of the runs on record, in order, with the
+    record in place of the RunSpec. The runs are computed unless ``--cached`` (in
+    ``out/runs/<name>-<mode>``) and read from the compact table ``out/<name>-<mode>-records.npz``
+    when it holds them; ``--pack`` writes that table, keeping ``reduce(run, record)`` of each
+    (:func:`~paper_checks._records.keep_all` by default)."""
     from ._records import RecordStore, keep_all, pack_text
+    runs = [entry[-1] for entry in plan]
     store = ctx.cache.setdefault(f"{name}_store", RecordStore(
         ctx.run_dir(name), table=ctx.table_path(name), reduce=reduce or keep_all,
         use_table=not ctx.regenerate))
     failed = {} if ctx.cached else store.compute(runs, jobs=ctx.jobs, label=name)["failed"]
     if ctx.pack:
         print(f"{name}: " + pack_text(store.pack(runs)))
-    records = [store.get(r) for r in runs]
-    found = sum(r is not None for r in records)
-    return records, Check(name, "runs on record", found, len(runs), "all",
-                          "PASS" if found == len(runs) else "FAIL",
-                          note="; ".join(f"{k}: {v}" for k, v in failed.items()))
+    found = [(*entry[:-1], rec) for entry in plan if (rec := store.get(entry[-1])) is not None]
+    return found, Check(name, "runs on record", len(found), len(runs), "all",
+                        "PASS" if len(found) == len(runs) else "FAIL",
+                        note="; ".join(f"{k}: {v}" for k, v in failed.items()))
 
 
 # -- the shared sweep of the paper's cell (fig4, fig5, fig6, eq10, fig7, fig8) -------------------
@@ -382,10 +384,17 @@ def model_inputs(ctx: Context):
     # the cell is symmetric under the square's symmetries, so the measured C's asymmetries
     # (about +-0.01) are noise: the models use the symmetrised C built from the mean side and
     # diagonal shares (reduced's continuation also loses branches for a slightly asymmetric C)
-    C = np.asarray(measured_matrix(ctx))
-    side = np.mean([C[i, j] for a, b in SIDE_PAIRS for i, j in ((a, b), (b, a))])
-    C_sym = reduced.lattice_flux_matrix((2, 2), side=float(side), diagonal=float(1 - 2 * side))
+    C_sym, side = symmetrised(measured_matrix(ctx))
     return F, C_sym, f"F and C measured from the MD sweep (C symmetrised: side {side:.3f})"
+
+
+def symmetrised(C) -> tuple[np.ndarray, float]:
+    """The 2 x 2 cell's flux matrix with the square's symmetries, from the mean side share s of
+    a measured C (diagonal 1 - 2 s), and s."""
+    import reduced
+    C = np.asarray(C)
+    side = float(np.mean([C[i, j] for a, b in SIDE_PAIRS for i, j in ((a, b), (b, a))]))
+    return reduced.lattice_flux_matrix((2, 2), side=side, diagonal=1 - 2 * side), side
 
 
 def summary_markdown(rows, times: dict, ctx: Context) -> str:

@@ -91,14 +91,13 @@ def pair_summary(run, rec: dict) -> dict:
     return {**out, "moves": moves, "offered": offered}
 
 
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """The Wilson score interval of a binomial share k / n."""
+def wilson(k: int, n: int) -> tuple[float, float]:
+    """The Wilson score 95 % interval of a binomial share k / n (nan for n = 0)."""
+    from scipy.stats import binomtest
     if n == 0:
         return (math.nan, math.nan)
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return centre - half, centre + half
+    ci = binomtest(k, n).proportion_ci(0.95, method="wilson")
+    return float(ci.low), float(ci.high)
 
 
 def pairs(records) -> tuple[int, int]:
@@ -262,9 +261,7 @@ def model_pairs(law, shares, n_grains: int, periods: int) -> tuple[int, int]:
 
 
 def run(ctx: Context) -> list[Check]:
-    runs = plan(ctx)
-    records, row = recorded(ctx, "fig4_pairs", [r[2] for r in runs], reduce=pair_summary)
-    found = [(n, s, rec) for (n, s, _r), rec in zip(runs, records) if rec is not None]
+    found, row = recorded(ctx, "fig4_pairs", plan(ctx), reduce=pair_summary)
     rows = [row]
     if not found:
         return rows

@@ -42,7 +42,7 @@ from edmd import ShakenBox
 
 from . import _ground as gd
 from ._common import Check, Context, recorded, verdict
-from ._mixtures import MODELS, species_laws
+from ._mixtures import MODELS, nanmedian, realisations, species_laws
 from ._records import mixture_parameters, spec, species_summary
 
 FREQUENCIES = (30.0, 35.0, 40.0, 45.0, 50.0, 60.0)
@@ -120,10 +120,8 @@ def eigenvalues(F) -> np.ndarray:
 
 def model_series(F, periods: int, seed: int = 1) -> list[np.ndarray]:
     """x(t) of the iterative model with binomial noise from the uniform start."""
-    import reduced
     start = np.array([[LIGHT[0] / 2, HEAVY[0] / 2]] * 2)
-    runs = reduced.species_iterate(F, gd.flux_matrix(2), np.stack([start] * REALISATIONS),
-                                   periods, noise="binomial", seed=seed)
+    runs = realisations(F, gd.flux_matrix(2), start, periods, REALISATIONS, seed=seed)
     return [heavy_share(r) for r in runs]
 
 
@@ -141,9 +139,7 @@ def hopf(freqs, lams) -> float:
 
 
 def run(ctx: Context) -> list[Check]:
-    runs = plan(ctx)
-    records, row = recorded(ctx, "ground_clock", [r[2] for r in runs], reduce=species_summary)
-    found = [(f, s, rec) for (f, s, _r), rec in zip(runs, records) if rec is not None]
+    found, row = recorded(ctx, "ground_clock", plan(ctx), reduce=species_summary)
     rows = [row]
     if not found:
         return rows
@@ -166,7 +162,7 @@ def run(ctx: Context) -> list[Check]:
             values = {k: [o[k] for o in m["noisy"]] for k in ("amplitude", "dip", "period")}
             return (f"{name} (noisy, medians of {REALISATIONS}): amplitude "
                     f"{np.median(values['amplitude']):.3f}, dip {np.median(values['dip']):.2f}, period "
-                    f"{_nanmedian(values['period']):.0f}; leading eigenvalue {lead.real:.2e} "
+                    f"{nanmedian(values['period']):.0f}; leading eigenvalue {lead.real:.2e} "
                     f"{lead.imag:+.2e}i per period; {m['text']}")
 
         rows.append(Check("ground_clock", f"f = {f:g} Hz (Gamma {gd.gamma(ShakenBox().amplitude, f):.1f}): "
@@ -183,7 +179,7 @@ def run(ctx: Context) -> list[Check]:
     for f in oscillating:
         p_md = float(np.mean([m["period"] for m in cases[f]["md"]]))
         for name in MODELS:
-            p_model = _nanmedian([o["period"] for o in cases[f]["models"][name]["noisy"]])
+            p_model = nanmedian([o["period"] for o in cases[f]["models"][name]["noisy"]])
             rows.append(Check("ground_clock", f"f = {f:g} Hz: period [periods], MD and the noisy {name}",
                               (p_md, p_model), "NOT FOUND", "within 30 %" + (
                                   "" if name == MODELS[0] else " (the same for this model, added "
@@ -198,11 +194,6 @@ def run(ctx: Context) -> list[Check]:
                               f"{f:g} Hz {seeds[f]}/{len(cases[f]['md'])}" for f in freqs)))
     ctx.save(plot(cases, found), "ground_clock")
     return rows
-
-
-def _nanmedian(values) -> float:
-    v = np.asarray(values, dtype=float)
-    return float(np.median(v[np.isfinite(v)])) if np.isfinite(v).any() else math.nan
 
 
 def plot(cases: dict, found):

@@ -43,12 +43,11 @@ from edmd import ShakenBox
 
 from . import _ground as gd
 from ._common import Check, Context, recorded, verdict
-from ._mixtures import MODELS, species_laws
+from ._mixtures import LARGE, MODELS, SMALL, realisations, species_laws
 from ._records import mixture_parameters, spec, species_summary
 
 FREQUENCIES = (30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 120.0)
 COMPOSITIONS = ((600, 75), (900, 112))
-SMALL, LARGE = 0.5e-3, 1.0e-3
 SEEDS, PERIODS = (1, 2, 3), 900
 QUICK = {"frequencies": (40.0, 60.0), "compositions": ((600, 75),), "seeds": (1,), "periods": 150}
 #: The large side's share of the grains above which the cluster is there (below 1 - CLUSTER:
@@ -105,10 +104,7 @@ def large_side_share(species_fillings) -> float:
 def model_share(F, start, periods: int, seed: int = 1) -> tuple[float, float]:
     """(mean, spread over realisations) of the large side's share in the two-species
     iterative model from ``start`` (K, S) for ``periods`` periods."""
-    import reduced
-    C = gd.flux_matrix(2)
-    runs = reduced.species_iterate(F, C, np.stack([np.asarray(start, float)] * REALISATIONS),
-                                   periods, noise="binomial", seed=seed)
+    runs = realisations(F, gd.flux_matrix(2), start, periods, REALISATIONS, seed=seed)
     shares = np.array([large_side_share(r) for r in runs])
     return float(shares.mean()), float(shares.std())
 
@@ -127,9 +123,7 @@ def reversal(freqs, shares) -> float:
 
 
 def run(ctx: Context) -> list[Check]:
-    runs = plan(ctx)
-    records, row = recorded(ctx, "ground_competitive", [r[4] for r in runs], reduce=species_summary)
-    found = [(f, c, name, s, rec) for (f, c, name, s, _r), rec in zip(runs, records) if rec is not None]
+    found, row = recorded(ctx, "ground_competitive", plan(ctx), reduce=species_summary)
     rows = [row]
     info = ctx.quick
     cases, agree = {}, {name: [] for name in MODELS}

@@ -37,11 +37,10 @@ import math
 
 import numpy as np
 
-from ._common import PAPER_CELL, SIDE_PAIRS, TRAP_SHARE, Check, Context, fmt, recorded, regime, verdict
-from ._mixtures import MODELS, species_laws
+from ._common import PAPER_CELL, TRAP_SHARE, Check, Context, fmt, recorded, regime, symmetrised, verdict
+from ._mixtures import LARGE, MIDDLE, MODELS, SMALL, counts, majority, mean_err, nanmedian, realisations, species_laws
 from ._records import MIXTURE_BINS, mixture_parameters, spec, species_summary
 
-SMALL, LARGE = 0.5e-3, 1.0e-3
 #: Filled fractions of the cell's volume (the small and the large grains half each).
 FRACTIONS = (0.02, 0.03, 0.05, 0.08, 0.1)
 SEEDS, PERIODS = (1, 2, 3), 1200
@@ -49,22 +48,6 @@ QUICK = {"fractions": (0.02, 0.05), "seeds": (1,), "periods": 60}
 #: Periods left out of the flux fit (the start's relaxation).
 SETTLE = 20
 REALISATIONS = 100
-#: The middle of the gap: bins of the species profile (of MIXTURE_BINS) counted as the middle 40 %.
-MIDDLE = slice(3, 7)
-
-
-def mean_volume(cell) -> float:
-    """The free volume [m^3] between the pistons at their mean positions (the "cell volume" V
-    of phi = pi (N_s d_s^3 + N_l d_l^3) / (6 V), Opsomer et al. 2017)."""
-    return (cell.max_volume + cell.min_volume) / 2
-
-
-def counts(fraction: float, cell=None) -> tuple[int, int]:
-    """(N_s, N_l) filling ``fraction`` of the :func:`mean_volume` of ``cell`` (default the
-    paper's), half by each species."""
-    import edmd
-    half = fraction * mean_volume(edmd.SpaceGrainsCell() if cell is None else cell) / 2
-    return tuple(round(half / (4 / 3 * math.pi * r ** 3)) for r in (SMALL, LARGE))
 
 
 def plan(ctx: Context) -> list:
@@ -126,39 +109,21 @@ def measure(rec) -> dict:
     return out
 
 
-def majority(values) -> str:
-    """The most frequent value (the first of the most frequent in order)."""
-    values = list(values)
-    return max(values, key=values.count)
-
-
-def mean_err(values) -> tuple[float, float]:
-    """Mean and standard error (0 for a single value) over runs."""
-    v = np.asarray(values, dtype=float)
-    return float(v.mean()), float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) > 1 else 0.0
-
-
 def flux_matrix(records):
     """C from the records' transitions (all species), symmetrised as for one species."""
     import reduced
-    C = np.asarray(reduced.estimate_flux_matrix([np.asarray(r["species_transitions"]).sum(axis=-1)
-                                                for r in records]))
-    side = np.mean([C[i, j] for a, b in SIDE_PAIRS for i, j in ((a, b), (b, a))])
-    return reduced.lattice_flux_matrix((2, 2), side=float(side), diagonal=float(1 - 2 * side))
+    return symmetrised(reduced.estimate_flux_matrix([np.asarray(r["species_transitions"]).sum(axis=-1)
+                                                     for r in records]))[0]
 
 
-def model_runs(F, C, start, periods: int, seed: int = 1) -> list[dict]:
+def model_runs(F, C, start, periods: int) -> list[dict]:
     """The iterative model's realisations from ``start`` (K, S) as records."""
-    import reduced
-    fill, trans = reduced.species_iterate(F, C, np.stack([np.asarray(start, float)] * REALISATIONS),
-                                          periods, noise="binomial", seed=seed, transitions=True)
+    fill, trans = realisations(F, C, start, periods, REALISATIONS, transitions=True)
     return [{"species_fillings": f, "species_transitions": t} for f, t in zip(fill, trans)]
 
 
 def run(ctx: Context) -> list[Check]:
-    runs = plan(ctx)
-    records, row = recorded(ctx, "mixture_cell", [r[2] for r in runs], reduce=species_summary)
-    found = [(phi, s, rec) for (phi, s, _r), rec in zip(runs, records) if rec is not None]
+    found, row = recorded(ctx, "mixture_cell", plan(ctx), reduce=species_summary)
     rows = [row]
     if not found:
         return rows
@@ -209,7 +174,7 @@ def run(ctx: Context) -> list[Check]:
         rows.append(Check("mixture_cell", f"{tag}: first period with {TRAP_SHARE} of the small grains "
                           "in one compartment", tuple(m["trap"] for m in md), "NOT FOUND",
                           "per seed (nan: never)", "INFO",
-                          note=said(lambda ms: "median " + fmt(_nanmedian([m["trap"] for m in ms])))))
+                          note=said(lambda ms: "median " + fmt(nanmedian([m["trap"] for m in ms])))))
     for name in MODELS:
         a = agree[name]
         rows.append(Check("mixture_cell", f"fractions where the {name} gives MD's regime of the small grains",
@@ -219,12 +184,6 @@ def run(ctx: Context) -> list[Check]:
                           "INFO" if info else verdict(sum(a) >= len(a) - 1)))
     ctx.save(plot(cases, periods), "mixture_cell")
     return rows
-
-
-def _nanmedian(values) -> float:
-    """The median of the finite values (nan if none)."""
-    v = np.asarray(values, dtype=float)
-    return float(np.median(v[np.isfinite(v)])) if np.isfinite(v).any() else math.nan
 
 
 def plot(cases: dict, periods: int):

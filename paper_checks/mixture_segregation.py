@@ -33,8 +33,8 @@ import math
 import numpy as np
 
 from ._common import ONE_COMPARTMENT, Check, Context, recorded, verdict
+from ._mixtures import LARGE, MIDDLE, SMALL, counts, mean_err
 from ._records import MIXTURE_BINS, mixture_parameters, spec, species_summary
-from .mixture_cell import LARGE, MIDDLE, SMALL, counts, mean_err
 
 FRACTIONS = (0.03, 0.05, 0.08, 0.12, 0.17)
 SEEDS, PERIODS = (1, 2, 3), 600
@@ -76,9 +76,7 @@ def indices(profile, counts_) -> tuple[float, float]:
 
 
 def run(ctx: Context) -> list[Check]:
-    runs = plan(ctx)
-    records, row = recorded(ctx, "mixture_segregation", [r[2] for r in runs], reduce=species_summary)
-    found = [(phi, s, rec) for (phi, s, _r), rec in zip(runs, records) if rec is not None]
+    found, row = recorded(ctx, "mixture_segregation", plan(ctx), reduce=species_summary)
     rows = [row]
     if not found:
         return rows

@@ -167,6 +167,9 @@ def _add_simulation_options(p, *, sweep=False) -> None:
     g.add_argument("--gravity", type=_gravity, default=None,
                    help="g [m/s^2] along -z, or gx,gy,gz, e.g. --gravity=-9.81,0,0 "
                         "(cell: none; shaken-box: 9.81)")
+    g.add_argument("--piston-phase", type=float, default=None,
+                   help="cell: lag of the top piston behind the bottom one's mirror [degrees], "
+                        "0-180 (0: phase opposition, the paper's; 180: the pistons move together)")
     g.add_argument("--stop-drive-at", type=_counting(0), default=None,
                    help="cell: stop the pistons after this many periods (they rest at mean "
                         "positions)")
@@ -207,7 +210,7 @@ def _add_simulation_options(p, *, sweep=False) -> None:
 
 
 #: Container options of one kind only: option -> the container it belongs to.
-_ONLY = {"piston_distance": "cell", "stop_drive_at": "cell", "height": "shaken-box",
+_ONLY = {"piston_distance": "cell", "stop_drive_at": "cell", "piston_phase": "cell", "height": "shaken-box",
          "partition_gap": "shaken-box"}
 
 
@@ -230,6 +233,8 @@ def _parameters(a) -> dict:
             params[name] = getattr(a, name)
     if a.gravity is not None:
         params["gravity"] = (0.0, 0.0, 0.0 - a.gravity[0]) if len(a.gravity) == 1 else a.gravity
+    if a.piston_phase is not None:
+        params["piston_phase"] = math.radians(a.piston_phase)
     if a.stop_drive_at is not None:
         from .geometry import SpaceGrainsCell
         f = a.frequency if a.frequency is not None else SpaceGrainsCell().frequency
@@ -308,6 +313,9 @@ def _in_paper_units(a, species=None):
             if field == "compartments":
                 raise UserError(f"--compartments={value[0]}x{value[1]} is out of range "
                                 f"({exc})") from None
+            if field == "piston_phase":
+                raise UserError(f"--piston-phase={value:g} degrees is out of range: it must be "
+                                f"in [0, 180] ({exc})") from None
             if field in _MM_OPTIONS:
                 raise UserError(f"--{_MM_OPTIONS[field]}={value:g} mm is out of range "
                                 f"({exc})") from None

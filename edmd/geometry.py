@@ -100,9 +100,9 @@ class Slab:
 
 @dataclass(frozen=True, slots=True)
 class Pistons:
-    """Two pistons driving the z faces of a container in phase opposition,
-    ``z_bottom = -distance/2 + A sin(2 pi f t)``, ``z_top = distance/2 - A sin(2 pi f t)``
-    (z measured from their mid-plane); they are infinitely massive.
+    """Two pistons driving the z faces of a container, ``z_bottom = -distance/2 + A sin(2 pi f
+    t)``, ``z_top = distance/2 - A sin(2 pi f t - phase)`` (z measured from their mid-plane);
+    they are infinitely massive.
 
     Parameters
     ----------
@@ -112,11 +112,18 @@ class Pistons:
         f > 0.
     distance : float [m]
         Mean distance L between them.
+    phase : float [rad]
+        Lag of the top piston behind the bottom one's mirror, in [0, pi]: 0 in phase opposition
+        (the paper's cell, which breathes between L - 2A and L + 2A), pi moving together (the
+        cell carried up and down as a whole, its length L). With a lag the top piston starts
+        a period outside its mean position, never inside it, so a start between the mean
+        positions is always clear of it.
     """
 
     amplitude: float
     frequency: float
     distance: float
+    phase: float = 0.0
 
     def __post_init__(self):
         L = self.distance
@@ -125,6 +132,7 @@ class Pistons:
                  f"in [0, distance/2) = [0, {L / 2:g}) [m]")
         _require("frequency", self.frequency, math.isfinite(self.frequency) and self.frequency > 0,
                  "> 0 [Hz]")
+        _require_phase("phase", self.phase)
 
     @property
     def reach(self) -> float:
@@ -224,6 +232,8 @@ class Container:
             _require("compartments", self.compartments, len(boxes) >= 1, "at least one box, or None")
             object.__setattr__(self, "compartments", tuple(boxes))
         _require("drive_stop", self.drive_stop, self.drive_stop >= 0, ">= 0 [s] (inf: never)")
+        if self.pistons is not None:
+            _require_stop_with_phase(self.drive_stop, self.pistons.phase)
 
     def _inner(self):
         """Corners [m] of the space grains can reach (the pistons at their innermost)."""
@@ -314,8 +324,10 @@ class Container:
         if self.pistons is None:
             return np.zeros_like(t), np.full_like(t, self.size[2])
         p = self.pistons
-        s = np.where(t < self.drive_stop, np.sin(self.angular_frequency * np.mod(t, 1 / p.frequency)), 0.0)
-        return -p.distance / 2 + p.amplitude * s, p.distance / 2 - p.amplitude * s
+        phase = self.angular_frequency * np.mod(t, 1 / p.frequency)
+        moving = t < self.drive_stop
+        return (-p.distance / 2 + p.amplitude * np.where(moving, np.sin(phase), 0.0),
+                p.distance / 2 - p.amplitude * np.where(moving, np.sin(phase - p.phase), 0.0))
 
     def compartment_of(self, positions: np.ndarray) -> np.ndarray:
         """0-based compartment of each position (n, 3) [m]: the first box that holds it
@@ -373,14 +385,16 @@ class Container:
                         z_mid=h / 2 if pistons is None else 0.0, z_range=self.z_range,
                         amplitude=0.0 if pistons is None else pistons.amplitude,
                         frequency=self.frequency, drive_stop=self.drive_stop, gravity=self.gravity,
-                        shaking=0.0 if self.shaking is None else self.shaking[0], slabs=packed)
+                        shaking=0.0 if self.shaking is None else self.shaking[0], slabs=packed,
+                        piston_phase=0.0 if pistons is None else pistons.phase)
 
     # -- files --------------------------------------------------------------------------------
     def to_attrs(self) -> dict:
         """Its fields as plain numbers (a run file's attributes)."""
         return {"size": self.size, "slabs": [x for s in self.slabs for x in (*s.lo, *s.hi)],
                 "pistons": None if self.pistons is None else
-                (self.pistons.amplitude, self.pistons.frequency, self.pistons.distance),
+                (self.pistons.amplitude, self.pistons.frequency, self.pistons.distance,
+                 self.pistons.phase),
                 "shaking": self.shaking, "gravity": self.gravity,
                 "compartments": None if self.compartments is None else
                 [x for lo, hi in self.compartments for x in (*lo, *hi)],
@@ -512,8 +526,8 @@ class SpaceGrainsCell(_Lattice):
     """The compartmentalised SpaceGrains cell (paper Fig. 2-3), SI units.
 
     x and y run from 0 to ``width`` and ``depth``; z is the piston axis with the cell centre at
-    z = 0. The pistons move in phase opposition,
-    ``z_bottom = -L/2 + A sin(2 pi f t)`` and ``z_top = L/2 - A sin(2 pi f t)``.
+    z = 0. The pistons move in phase opposition (``piston_phase`` 0),
+    ``z_bottom = -L/2 + A sin(2 pi f t)`` and ``z_top = L/2 - A sin(2 pi f t - piston_phase)``.
     Zero-thickness partition walls, the planes x = j width / k and y = j depth / m, span the
     cell for ``|z| <= partition_height / 2``; grains pass between compartments through the gaps
     between the wall ends and the pistons.
@@ -537,13 +551,17 @@ class SpaceGrainsCell(_Lattice):
         is ``ix + k * iy``. (2, 2) is the paper's, (1, 1) the plain cell, (1, 4) a row.
     drive_stop : float [s]
         Time from which the pistons rest at their mean positions (``inf``: never). Must be a
-        whole number of periods so that the pistons stop at their mean positions.
+        whole number of periods so that the pistons stop at their mean positions (and with
+        ``piston_phase`` 0 or pi, so that both are there at once).
     gravity : tuple of float [m/s^2]
         A uniform field (gx, gy, gz) on every grain, for ground tests of the cell: (0, 0, -9.81)
         stands it on its bottom piston, (-9.81, 0, 0) lays it on its side. Default: none.
     partition_thickness : float [m]
         Thickness of the partitions (0: walls of no thickness, as in the paper's model): solid
         slabs centred on the planes above, whose faces, edges and corners grains meet.
+    piston_phase : float [rad]
+        Lag of the top piston behind the bottom one's mirror, in [0, pi] (:class:`Pistons`):
+        0 the paper's phase opposition, pi the two moving together (the cell's length fixed).
     """
 
     width: float = 30e-3
@@ -556,6 +574,7 @@ class SpaceGrainsCell(_Lattice):
     drive_stop: float = math.inf
     gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     partition_thickness: float = 0.0
+    piston_phase: float = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "gravity", _field_vector(self.gravity))
@@ -574,6 +593,8 @@ class SpaceGrainsCell(_Lattice):
             n = self.drive_stop * self.frequency
             _require("drive_stop", self.drive_stop, abs(n - round(n)) < 1e-9,
                      f"a whole number of periods (period = {1 / self.frequency:g} s)")
+        _require_phase("piston_phase", self.piston_phase)
+        _require_stop_with_phase(self.drive_stop, self.piston_phase)
 
     # -- derived quantities -------------------------------------------------------------------
 
@@ -612,11 +633,7 @@ class SpaceGrainsCell(_Lattice):
 
     def piston_positions(self, t) -> tuple[np.ndarray, np.ndarray]:
         """Bottom and top piston positions [m] at times ``t`` [s]."""
-        t = np.asarray(t, dtype=float)
-        s = np.where(t < self.drive_stop,
-                     np.sin(self.angular_frequency * np.mod(t, self.period)), 0.0)
-        half = self.piston_distance / 2
-        return -half + self.amplitude * s, half - self.amplitude * s
+        return self.container().piston_positions(t)
 
     def check_grains(self, grains) -> None:
         """Raise ``ValueError`` if ``grains`` (Grains or Mixture) cannot live in this cell."""
@@ -640,6 +657,7 @@ class SpaceGrainsCell(_Lattice):
                 f"A = {self.amplitude / MM:g} mm, f = {self.frequency:g} Hz, "
                 f"h = {self.partition_height / MM:g} mm"
                 + (f" ({self.partition_thickness / MM:g} mm thick)" if self.partition_thickness else "")
+                + (f", top piston lagging {self.piston_phase:g} rad" if self.piston_phase else "")
                 + f", compartments {k}x{m}, drive stops: {stop}{g}")
 
     def container(self) -> Container:
@@ -648,7 +666,8 @@ class SpaceGrainsCell(_Lattice):
         slabs = (_lattice_slabs(self.extent, self.compartments, self.partition_thickness, -h, h)
                  if self.has_partitions else ())
         return Container(size=(*self.extent, self.piston_distance + 2 * self.amplitude),
-                         pistons=Pistons(self.amplitude, self.frequency, self.piston_distance),
+                         pistons=Pistons(self.amplitude, self.frequency, self.piston_distance,
+                                         self.piston_phase),
                          slabs=slabs, gravity=self.gravity, compartments=self._boxes(),
                          drive_stop=self.drive_stop)
 
@@ -819,6 +838,18 @@ class ShakenBox(_Lattice):
     def kernel_array(self) -> np.ndarray:
         """The float64 array read by the kernels (:mod:`edmd.layout`)."""
         return self.container().kernel_array()
+
+
+def _require_phase(name, phase) -> None:
+    _require(name, phase, isinstance(phase, (int, float, np.floating)) and 0 <= phase <= math.pi,
+             "in [0, pi] [rad] (0: phase opposition, pi: the pistons move together)")
+
+
+def _require_stop_with_phase(drive_stop, phase) -> None:
+    """A drive that stops must leave both pistons at their mean positions at once."""
+    _require("drive_stop", drive_stop, math.isinf(drive_stop) or abs(math.sin(phase)) < 1e-12,
+             f"inf with piston_phase = {phase:g} rad (the pistons stop at their mean positions "
+             "only at a phase of 0 or pi)")
 
 
 def _field_vector(gravity) -> tuple[float, float, float]:

@@ -19,7 +19,7 @@ import numpy as np
 from ._jit import jit_inline
 
 _KIND, _LX, _LY, _LZ, _AMP, _OMEGA, _PERIOD, _DRIVE_STOP, _ZMIN, _ZMAX, _INV_LX, _ZMID, _GX, \
-    _GY, _GZ, _SHAKE, _FIELD, _NSLAB, HEADER = range(19)
+    _GY, _GZ, _SHAKE, _FIELD, _NSLAB, _PHASE, HEADER = range(20)
 #: Numbers per slab: centre (3), half-extents (3), live faces, live edges and corners.
 SLAB_SIZE = 8
 KIND_CELL, KIND_BOX = 0, 1
@@ -27,7 +27,7 @@ KIND_CELL, KIND_BOX = 0, 1
 
 def pack(*, periodic=False, size, piston_distance=None, z_mid=0.0, z_range, amplitude=0.0,
          frequency=None, drive_stop=math.inf, gravity=(0.0, 0.0, 0.0), shaking=0.0,
-         slabs=()) -> np.ndarray:
+         slabs=(), piston_phase=0.0) -> np.ndarray:
     """The kernel array of a container.
 
     Parameters
@@ -55,6 +55,8 @@ def pack(*, periodic=False, size, piston_distance=None, z_mid=0.0, z_range, ampl
     slabs : sequence of (centre, half, faces, edges)
         Each slab's centre and half-extents [m] and the bit masks of its live faces (6 bits)
         and of its live edges (bits 0-11) and corners (bits 12-19).
+    piston_phase : float [rad]
+        Lag of the top piston behind the mirror of the bottom one (:class:`edmd.Pistons`).
     """
     g = np.zeros(HEADER + SLAB_SIZE * len(slabs))
     lx = size[0]
@@ -73,6 +75,7 @@ def pack(*, periodic=False, size, piston_distance=None, z_mid=0.0, z_range, ampl
     g[_SHAKE] = shaking
     g[_FIELD] = float(any(gravity) or shaking > 0)
     g[_NSLAB] = len(slabs)
+    g[_PHASE] = piston_phase
     for i, (centre, half, faces, edges) in enumerate(slabs):
         at = HEADER + SLAB_SIZE * i
         g[at:at + 3], g[at + 3:at + 6] = centre, half
@@ -145,6 +148,12 @@ def omega(g):
 def period(g):
     """Drive period [s] (0 without a drive)."""
     return g[_PERIOD]
+
+
+@jit_inline
+def piston_phase(g):
+    """Lag of the top piston's drive behind the bottom one's mirror [rad] (0: phase opposition)."""
+    return g[_PHASE]
 
 
 @jit_inline

@@ -53,13 +53,22 @@ SLAB_CODE = 4
 
 # -- where the surfaces are -----------------------------------------------------------------------
 @jit_inline
+def _drive_phase(t, side, geom):
+    """Phase [rad] of the bottom (side 0) or top (side 1) piston's sine at t [s]: the top one
+    lags by the pistons' phase (0: the two in phase opposition)."""
+    lag = lay.piston_phase(geom) if side == 1 else 0.0
+    return lay.omega(geom) * (t % lay.period(geom)) - lag
+
+
+@jit_inline
 def piston_state(t, side, geom):
-    """Position [m] and velocity [m/s] of the bottom (side 0) or top (side 1) piston at t [s]."""
+    """Position [m] and velocity [m/s] of the bottom (side 0) or top (side 1) piston at t [s]:
+    ``z_mid -+ (L/2 - A sin(phase))``."""
     half, mid = 0.5 * lay.piston_distance(geom), lay.z_mid(geom)
     if t >= lay.drive_stop(geom) or lay.amplitude(geom) == 0.0:
         return (mid - half, 0.0) if side == 0 else (mid + half, 0.0)
     amp, w = lay.amplitude(geom), lay.omega(geom)
-    phase = w * (t % lay.period(geom))
+    phase = _drive_phase(t, side, geom)
     s = amp * math.sin(phase)
     c = amp * w * math.cos(phase)
     if side == 0:
@@ -68,12 +77,13 @@ def piston_state(t, side, geom):
 
 
 @jit_inline
-def piston_acceleration_inward(t, geom):
-    """Acceleration [m/s^2] of either piston towards the cell's inside (both move in mirror)."""
+def piston_acceleration_inward(t, side, geom):
+    """Acceleration [m/s^2] of the bottom (side 0) or top (side 1) piston towards the cell's
+    inside."""
     if t >= lay.drive_stop(geom):
         return 0.0
     w = lay.omega(geom)
-    return -lay.amplitude(geom) * w * w * math.sin(w * (t % lay.period(geom)))
+    return -lay.amplitude(geom) * w * w * math.sin(_drive_phase(t, side, geom))
 
 
 @jit_inline
@@ -83,7 +93,7 @@ def piston_contact_speeds(t, side, geom, tc):
     piston accelerates into the cell at a, negative (no effect) otherwise. A grain that leaves
     at v_min comes back after ``2 v_min / a = CARRY_FLIGHT tc``: within the TC time, so a carried
     grain chatters elastically, as one that came to rest on the piston by itself does."""
-    press = piston_acceleration_inward(t, geom)
+    press = piston_acceleration_inward(t, side, geom)
     if fd.has_field(geom):                   # the field presses onto the bottom, off the top
         press -= fd.acceleration_z(t, geom) if side == 0 else -fd.acceleration_z(t, geom)
     return piston_state(t, side, geom)[1], 0.5 * CARRY_FLIGHT * press * tc

@@ -149,6 +149,10 @@ class RunSpec:
                   if key != "threads"]
         if p.get("partition_thickness"):
             parts.append(f"thick={p['partition_thickness'] * 1e3:g}mm")
+        if p.get("piston_phase"):
+            parts.append(f"phase={p['piston_phase']:.3g}")
+        if p.get("fillings"):
+            parts.append("start=" + "-".join(str(k) for k in p["fillings"]))
         parts += [f"N={self.n_grains}", f"seed={self.seed}", f"T={self.n_periods}"]
         return "_".join(parts)
 

@@ -37,9 +37,20 @@ import numpy as np
 
 from ._common import DIAGONAL_PAIRS, PAPER_CELL, Check, Context, final_shares, pair_kind, recorded, regime, verdict
 from ._records import cell_summary, spec
+from .diagonal import emptied_stage
 
-FULL = {"n": (3200, 4200), "seeds": tuple(range(1, 201)), "periods": 1200}
-QUICK = {"n": (1200,), "seeds": (1, 2), "periods": 60}
+FULL = {"n": (3200, 4200), "seeds": tuple(range(1, 151)), "periods": 1200,
+        "variant_n": 4200, "variant_seeds": tuple(range(1, 61))}
+QUICK = {"n": (1200,), "seeds": (1, 2), "periods": 60, "variant_n": 1200, "variant_seeds": (1,)}
+#: The paper's cell, then what each variant changes in it (a function of N: the run's
+#: parameters); the variants run at one N, after the paper's cell (a later stage).
+BASE = "paper cell"
+VARIANTS = {
+    BASE: lambda n: {},
+    "partitions 4 mm thick": lambda n: {"partition_thickness": 4e-3},
+    "pistons moving together": lambda n: {"piston_phase": math.pi},
+    "one trap at the start": lambda n: {"fillings": (n - 3 * (n // 6), n // 6, n // 6, n // 6)},
+}
 #: Compartment states by their share of N: gas below GROWING, a trap from TRAP.
 STATES = ("gas", "growing", "trap")
 GROWING, TRAP = 0.15, 0.35
@@ -53,10 +64,15 @@ RESAMPLES = 100
 
 
 def plan(ctx: Context) -> list:
-    """The runs: (N, seed, RunSpec)."""
+    """The runs: (variant, N, seed, RunSpec), the paper's cell at every N of the mode, each
+    other variant at its ``variant_n``."""
     q = QUICK if ctx.quick else FULL
-    return [(n, s, spec("cell", ctx.parameters(PAPER_CELL, n), s, q["periods"]))
+    base = [(BASE, n, s, spec("cell", ctx.parameters(PAPER_CELL, n), s, q["periods"]))
             for n in q["n"] for s in q["seeds"]]
+    n = q["variant_n"]
+    return base + [(v, n, s, spec("cell", ctx.parameters(PAPER_CELL, n, **change(n)), s, q["periods"],
+                                  stage=1))
+                   for s in q["variant_seeds"] for v, change in VARIANTS.items() if v != BASE]
 
 
 def states(fillings) -> np.ndarray:
@@ -254,17 +270,33 @@ def iterate(law, shares, n_grains: int, periods: int, *, realisations: int = REA
     return out
 
 
-def model_pairs(law, shares, n_grains: int, periods: int) -> tuple[int, int]:
-    """(diagonal pairs, two-trap finals) of the iterated law (as :func:`pairs` reads MD)."""
-    runs = iterate(law, shares, n_grains, periods)
-    return pairs([{"fillings": r} for r in runs])
+def variant_rows(found) -> list[Check]:
+    """Per variant at its N: the diagonal share of the two-trap finals (Wilson interval) and
+    the regimes of the finals."""
+    rows = []
+    n = max(nn for v, nn, *_ in found if v != BASE) if any(v != BASE for v, *_ in found) else None
+    for v in VARIANTS:
+        recs = [rec for vv, nn, _s, rec in found if vv == v and nn == n]
+        if not recs:
+            continue
+        k, total = pairs(recs)
+        lo, hi = wilson(k, total)
+        counts = {}
+        for r in recs:
+            counts[regime(final_shares(r))] = counts.get(regime(final_shares(r)), 0) + 1
+        rows.append(Check("fig4_pairs", f"N = {n}, {v}: diagonal pairs among the two-trap finals (MD)",
+                          (k, total), "mostly diagonal (Fig. 4)", "Wilson 95 % interval", "INFO",
+                          note=f"share {k / total if total else math.nan:.2f} ({lo:.2f}-{hi:.2f}); "
+                          f"{len(recs)} runs: " + ", ".join(f"{c} {r}" for r, c in sorted(counts.items()))))
+    return rows
 
 
 def run(ctx: Context) -> list[Check]:
-    found, row = recorded(ctx, "fig4_pairs", plan(ctx), reduce=pair_summary)
+    every, row = recorded(ctx, "fig4_pairs", plan(ctx), reduce=pair_summary)
     rows = [row]
-    if not found:
+    if not every:
         return rows
+    found = [(n, s, rec) for v, n, s, rec in every if v == BASE]
     ns = sorted({n for n, *_ in found})
     for n in ns:
         recs = [rec for nn, _s, rec in found if nn == n]
@@ -301,16 +333,18 @@ def run(ctx: Context) -> list[Check]:
     overall = moved.sum(axis=(0, 1)) / offered.sum(axis=(0, 1))              # (kind,)
     by_state = moved.sum(axis=1) / np.maximum(offered.sum(axis=1), 1)       # (source state, kind)
     by_state = np.where(offered.sum(axis=1) > 0, by_state, overall)
-    model = {}
-    for name, with_side, split in zip(MODELS, (False, True, True), (overall, overall, by_state)):
-        law = outflow_table(obs, with_side)
-        for n in ns:
-            periods = len(found[0][2]["fillings"]) - 1
-            k, total = model_pairs(law, split, n, periods)
-            model[(name, n)] = (k, total)
+    periods = len(found[0][2]["fillings"]) - 1
+    model, emptied = {}, {}
+    for n in ns:
+        md = [rec for nn, _s, rec in found if nn == n]
+        md_k, md_total = pairs(md)
+        md_lo, md_hi = wilson(md_k, md_total)
+        emptied[("MD", n)] = emptied_stage([r["fillings"] for r in md])
+        for name, with_side, split in zip(MODELS, (False, True, True), (overall, overall, by_state)):
+            runs = iterate(outflow_table(obs, with_side), split, n, periods)
+            k, total = model[(name, n)] = pairs([{"fillings": r} for r in runs])
+            emptied[(name, n)] = emptied_stage(runs)
             lo, hi = wilson(k, total)
-            md_k, md_total = pairs([rec for nn, _s, rec in found if nn == n])
-            md_lo, md_hi = wilson(md_k, md_total)
             enough = md_total >= MIN_FINALS and total > 0
             rows.append(Check("fig4_pairs", f"N = {n}: diagonal pairs among the two-trap finals, the "
                               f"model of the {name} against MD", (k, total), (md_k, md_total),
@@ -321,11 +355,62 @@ def run(ctx: Context) -> list[Check]:
                               f"({md_lo:.2f}-{md_hi:.2f}); shares (side, diagonal) "
                               + ("; ".join(f"{STATES[a]} {split[a][0]:.3f}, {split[a][1]:.3f}" for a in range(3))
                                  if np.ndim(split) == 2 else f"{split[0]:.3f}, {split[1]:.3f}")))
+        for name in ("MD", *MODELS):
+            e = emptied[(name, n)]
+            if e["periods"]:
+                rows.append(Check("fig4_pairs", f"N = {n}, emptied stage ({name}): the emptied "
+                                  "compartment's diagonal neighbour against its side neighbours [grains]",
+                                  (round(e["diagonal_of_emptied"]), round(e["side_of_emptied"])),
+                                  "the fuller keeps its trap", "means over the stage's periods", "INFO",
+                                  note=f"+- {e['diagonal_of_emptied_err']:.0f}, {e['side_of_emptied_err']:.0f} "
+                                  f"(spread of the runs); {e['periods']} periods of {e['runs']} runs"))
     rows.append(Check("fig4_pairs", "correlation of successive outflows about their mean at the filling",
                       memory(obs), "0 (the model's binomial draws)", "one compartment, successive periods",
                       "INFO"))
+    rows += variant_rows(every)
     ctx.save(plot(found, slopes, shares, model), "fig4_pairs")
+    ctx.save(plot_pairs(every, emptied), "fig4_pairs_variants")
     return rows
+
+
+def plot_pairs(every, emptied):
+    """The diagonal share with its interval per variant (MD), and the emptied stage: the mean
+    filling of the emptied compartment's diagonal and side neighbours, MD against the models;
+    returns the Figure."""
+    import matplotlib.pyplot as plt
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4), layout="constrained")
+    n = max(nn for v, nn, *_ in every if v != BASE) if any(v != BASE for v, *_ in every) else None
+    for x, v in enumerate(VARIANTS):
+        k, total = pairs([rec for vv, nn, _s, rec in every if vv == v and nn == n])
+        if total:
+            lo, hi = wilson(k, total)
+            ax.errorbar([x], [k / total], [[k / total - lo], [hi - k / total]], fmt="o", capsize=4, color="k")
+            ax.annotate(f"{k} of {total}", (x, hi), textcoords="offset points", xytext=(0, 4),
+                        ha="center", fontsize="x-small")
+    ax.axhline(1 / 3, color="0.5", ls=":", label="a random pair")
+    ax.set_xticks(range(len(VARIANTS)), list(VARIANTS), rotation=15, fontsize="small")
+    ax.set_ylim(0, 1)
+    ax.set_ylabel("diagonal pairs among two-trap finals")
+    ax.set_title(f"MD at N = {n}, 95 % intervals", fontsize="small")
+    ax.legend(fontsize="x-small")
+    names = ("MD", *MODELS)
+    ns = sorted({nn for _name, nn in emptied})
+    width = 0.8 / len(ns)
+    for j, nn in enumerate(ns):
+        for kd, (key, label) in enumerate((("diagonal_of_emptied", "diagonal neighbour"),
+                                           ("side_of_emptied", "side neighbours"))):
+            e = [emptied[(name, nn)] for name in names]
+            x = np.arange(len(names)) + (j - (len(ns) - 1) / 2) * width + (kd - 0.5) * width / 2
+            y = [d.get(key, math.nan) for d in e]
+            err = [d.get(key + "_err", math.nan) for d in e]
+            bx.bar(x, y, width / 2, yerr=err, capsize=2, color=f"C{kd}", alpha=0.5 + 0.5 * (j == len(ns) - 1),
+                   label=f"{label}, N = {nn}")
+    bx.set_xticks(range(len(names)), ["MD", *(f"model: {m}" for m in MODELS)], rotation=10,
+                  fontsize="x-small")
+    bx.set_ylabel("mean filling in the emptied stage [grains]")
+    bx.set_title("one compartment emptied: which neighbour is fuller?", fontsize="small")
+    bx.legend(fontsize="x-small")
+    return fig
 
 
 def plot(found, slopes, shares, model):

@@ -1,5 +1,6 @@
 """The granular-demon command line, run from subprocesses on small inputs."""
 import json
+import math
 import os
 import shutil
 import signal
@@ -97,12 +98,13 @@ def test_run_resume_info(reference, tmp_path):
             "--piston-distance", "40", "--amplitude", "4", "--frequency", "12",
             "--partition-height", "20", "--compartments", "2x1", "--radius", "0.6",
             "--restitution", "0.8", "--wall-restitution", "0.95", "--fillings", "30,10",
-            "--stop-drive-at", "2", "--out", tmp_path / "small.h5")
+            "--stop-drive-at", "2", "--piston-phase", "180", "--out", tmp_path / "small.h5")
     assert "events_per_s=" in p.stderr and "<" in p.stderr  # progress bar: events/s, ETA
     rf = read_run_file(tmp_path / "small.h5")
     c, g = rf.container, rf.grains
     assert c.width == pytest.approx(0.02) and c.frequency == 12 and c.compartments == (2, 1)
     assert c.drive_stop == pytest.approx(2 / 12) and g.radius == pytest.approx(6e-4)
+    assert c.piston_phase == pytest.approx(math.pi)
     assert g.wall_restitution == 0.95 and rf.run.fillings[0].tolist() == [30, 10]
 
 
@@ -118,6 +120,9 @@ def test_wrong_inputs(tmp_path):
         (["--fillings", "1,2", "--out", tmp_path / "a.h5"], "fillings"),
         (["--grains", "many", "--out", tmp_path / "a.h5"], "'many' is not an integer"),
         (["--grains", "100000", "--out", tmp_path / "a.h5"], "n_grains=100000 is out of range"),
+        (["--piston-phase", "200", "--out", tmp_path / "a.h5"], "--piston-phase=200 degrees is out of range"),
+        (["--piston-phase", "90", "--stop-drive-at", "1", "--out", tmp_path / "a.h5"],
+         "drive_stop must be inf with piston_phase"),
         (["--out", tmp_path / "nofolder" / "a.h5"], "does not exist"),
         ([], "--out"),
     ]:

@@ -31,6 +31,23 @@ def test_pair_summary_counts_moves_by_the_states_of_source_and_target():
     assert fp.kind(0, 3) == 1 and fp.kind(1, 2) == 1 and fp.kind(0, 1) == 0
 
 
+def test_the_variants_change_only_what_they_name(tmp_path):
+    """Each variant's runs differ from the paper's cell only in the parameters it names (the
+    one-trap start puts half of N in compartment 0 and keeps N), after the paper's cell."""
+    ctx = Context(out=tmp_path, quick=False, jobs=1)
+    runs = fp.plan(ctx)
+    base = {r.seed: r.params for v, n, _s, r in runs if v == fp.BASE and n == fp.FULL["variant_n"]}
+    for v, n, s, r in runs:
+        if v == fp.BASE:
+            assert r.stage == 0
+            continue
+        assert r.stage == 1 and n == fp.FULL["variant_n"]
+        changed = {k for k in set(r.params) | set(base[s]) if r.params.get(k) != base[s].get(k)}
+        assert changed == set(fp.VARIANTS[v](n))
+    start = fp.VARIANTS["one trap at the start"](4200)["fillings"]
+    assert sum(start) == 4200 and start[0] == 2100 and len(set(start[1:])) == 1
+
+
 def test_wilson_interval():
     lo, hi = fp.wilson(28, 102)
     assert lo == pytest.approx(0.197, abs=2e-3) and hi == pytest.approx(0.368, abs=2e-3)
@@ -68,10 +85,12 @@ def test_outflow_slopes_find_a_dependence_on_the_neighbours_and_none_where_there
 @pytest.mark.slow
 def test_quick_check(tmp_path):
     rows = fp.run(Context(out=tmp_path, quick=True, jobs=1))
-    assert rows[0].passed and rows[0].ours == 2
+    assert rows[0].passed and rows[0].ours == 2 + len(fp.VARIANTS) - 1
     assert all(r.status in ("PASS", "INFO") for r in rows)
     assert any("taken by one diagonal neighbour" in r.quantity for r in rows)
-    assert (tmp_path / "fig4_pairs.png").stat().st_size > 0
+    assert sum("diagonal pairs among the two-trap finals (MD)" in r.quantity for r in rows) == 1 + len(fp.VARIANTS)
+    for name in ("fig4_pairs.png", "fig4_pairs_variants.png"):
+        assert (tmp_path / name).stat().st_size > 0
 
 
 def test_the_models_iteration_keeps_the_grains_and_stays_a_gas_when_the_law_is_one():

@@ -12,6 +12,8 @@ import edmd
 CASES = {
     "box-elastic": (edmd.PeriodicBox(length=0.006), dict(n_grains=30, restitution=1.0), 2000, 1.0),
     "cell-2x2": (edmd.SpaceGrainsCell(), dict(n_grains=40, restitution=0.9), 600, 0.6),
+    "cell-2x2-pistons-together": (edmd.SpaceGrainsCell(piston_phase=np.pi),
+                                  dict(n_grains=40, restitution=0.9), 600, 0.6),
     "small-cell-dense": (edmd.SpaceGrainsCell(width=12e-3, piston_distance=20e-3, amplitude=3e-3,
                                               partition_height=8e-3),
                          dict(n_grains=60, restitution=0.95), 1500, 0.5),

@@ -18,12 +18,14 @@ R = 0.5e-3
 
 CELL = edmd.SpaceGrainsCell()
 GEOM = CELL.kernel_array()
+#: The top piston lagging by 2 rad behind the bottom one's mirror.
+LAGGING = edmd.SpaceGrainsCell(piston_phase=2.0)
 
 
-def _first_root_brute_force(z0, vz, side, t_from, t_max, n=400_001):
+def _first_root_brute_force(z0, vz, side, t_from, t_max, n=400_001, cell=CELL):
     """First approaching contact by a dense scan and bisection (the reference)."""
     t = np.linspace(t_from, t_max, n)
-    zb, zt = CELL.piston_positions(t)
+    zb, zt = cell.piston_positions(t)
     z = z0 + vz * t
     f = (z - R - zb) if side == 0 else (zt - z - R)
     idx = np.nonzero((f[:-1] > 0) & (f[1:] <= 0))[0]
@@ -32,28 +34,31 @@ def _first_root_brute_force(z0, vz, side, t_from, t_max, n=400_001):
     a, b = t[idx[0]], t[idx[0] + 1]
     for _ in range(80):
         m = 0.5 * (a + b)
-        zb, zt = CELL.piston_positions(m)
+        zb, zt = cell.piston_positions(m)
         zm = z0 + vz * m
         fm = (zm - R - zb) if side == 0 else (zt - zm - R)
         a, b = (m, b) if fm > 0 else (a, m)
     return 0.5 * (a + b)
 
 
+@pytest.mark.parametrize("cell", [CELL, LAGGING], ids=["opposed", "lagging"])
 @settings(max_examples=60, deadline=None)
 @given(st.floats(-0.02, 0.02), st.floats(-1.5, 1.5), st.integers(0, 1),
        st.floats(0.0, 0.1))
-def test_piston_root_never_missed(z0, vz, side, t_from):
+def test_piston_root_never_missed(cell, z0, vz, side, t_from):
     """The conservative search finds the first root that a dense scan finds (never later,
-    never a spurious one), within 1e-9 s."""
+    never a spurious one), within 1e-9 s, with the pistons in phase opposition and with the
+    top one lagging."""
+    geom = cell.kernel_array()
     t_max = t_from + 0.15
-    zb, zt = CELL.piston_positions(t_from)
+    zb, zt = cell.piston_positions(t_from)
     z_from = z0 + vz * t_from
     assume(zb + R < z_from < zt - R)
-    expected = _first_root_brute_force(z0, vz, side, t_from, t_max)
+    expected = _first_root_brute_force(z0, vz, side, t_from, t_max, cell=cell)
     t = t_from
     found = False
     for _ in range(1000):                      # resume after each iteration budget
-        t_ev, progress, found = sf.piston_contact_time(z0, vz, 0.0, side, t, t_max, GEOM, R)
+        t_ev, progress, found = sf.piston_contact_time(z0, vz, 0.0, side, t, t_max, geom, R)
         if found or t_ev > t_max:
             break
         t = progress
@@ -62,8 +67,29 @@ def test_piston_root_never_missed(z0, vz, side, t_from):
     else:
         assert found
         assert t_ev == pytest.approx(expected, abs=1e-9)
-        _, vp = sf.piston_state(t_ev, side, GEOM)
+        _, vp = sf.piston_state(t_ev, side, geom)
         assert (vz - vp if side == 0 else vp - vz) < 0      # approaching at contact
+
+
+@pytest.mark.parametrize("phase", [0.0, 1.0, math.pi])
+def test_piston_motion_is_the_cells(phase):
+    """The kernels' piston positions are the cell's (``piston_positions``), their velocities
+    and inward accelerations its derivatives (central differences), for any lag of the top
+    piston; moving together (pi) the pistons keep the cell's length L."""
+    cell = edmd.SpaceGrainsCell(piston_phase=phase)
+    g, h = cell.kernel_array(), 1e-6
+    for t in np.linspace(0.0, 0.2, 17)[1:]:
+        for side, sgn in ((0, 1.0), (1, -1.0)):
+            z, v = sf.piston_state(t, side, g)
+            z_cell = cell.piston_positions(np.array([t - h, t, t + h]))[side]
+            assert z == pytest.approx(z_cell[1], abs=1e-15)
+            assert v == pytest.approx((z_cell[2] - z_cell[0]) / (2 * h), rel=1e-6, abs=1e-9)
+            inward = sgn * (z_cell[2] - 2 * z_cell[1] + z_cell[0]) / h**2
+            assert sf.piston_acceleration_inward(t, side, g) == pytest.approx(inward, rel=1e-3, abs=1e-3)
+    t = np.linspace(0.0, 0.1, 101)
+    zb, zt = cell.piston_positions(t)
+    breathing = 2 * cell.amplitude * math.cos(phase / 2) * np.sin(2 * np.pi * cell.frequency * t - phase / 2)
+    np.testing.assert_allclose(zt - zb, cell.piston_distance - breathing, rtol=0, atol=1e-15)
 
 
 def test_piston_not_hit_again_right_after_leaving():
@@ -101,7 +127,7 @@ def test_piston_search_moves_on_at_the_clock_resolution():
     finds the contact instead of returning the same instant (the run used to stall here)."""
     t = 1.2912898324572928               # the stalled run: ulp(t) = 2.2e-16 s > 1e-15 T
     zb, vb = sf.piston_state(t, 0, GEOM)
-    assert sf.piston_acceleration_inward(t, GEOM) > 0
+    assert sf.piston_acceleration_inward(t, 0, GEOM) > 0
     vz = vb + 1e-15
     z0 = zb + R - 3.8e-12 - vz * t
     t_ev, progress, found = sf.piston_contact_time(z0, vz, 0.0, 0, t, t + 1e-3, GEOM, R)

@@ -20,7 +20,7 @@ from ._common import Check, Context, summary_markdown  # noqa: E402
 
 #: The checks that can report from the runs on record alone (``--cached``).
 CACHED_CHECKS = ("calibrate", "soft_clusters", "thickness", "soft_mixture", "ground_competitive",
-                 "mixture_cell", "mixture_segregation", "ground_clock", "fig4_pairs")
+                 "mixture_cell", "mixture_segregation", "ground_clock", "fig4_pairs", "outside_lammps")
 
 
 def run_checks(names, ctx: Context, *, echo=print):

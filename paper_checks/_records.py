@@ -168,6 +168,10 @@ class RunSpec:
                      "gas": {"warmup": GAS_WARMUP, "block": GAS_BLOCK, "bins": GAS_BINS},
                      "mixture_gas": {"warmup": GAS_WARMUP, "bins": GAS_BINS},
                      "mixture_cell": {"snapshot_every": MIXTURE_SNAPSHOT, "bins": MIXTURE_BINS}}
+        if self.kind == "shaken_gas":
+            from . import _outside as o
+            constants["shaken_gas"] = {"phases": o.PHASES, "bins": o.HEIGHT_BINS.tolist(),
+                                       "stride": o.CONTACT_STRIDE, "impact_speed": o.IMPACT_SPEED}
         return json.dumps(constants.get(self.kind, {}), sort_keys=True)
 
     @property
@@ -522,8 +526,13 @@ def contact_fractions(positions, radius: float) -> tuple[float, float]:
     return float(np.mean(touching >= 1)), float(np.mean(touching >= 2))
 
 
+def _shaken_gas_run(run: RunSpec, path: Path) -> None:
+    from ._outside import shaken_gas_run
+    shaken_gas_run(run, path)
+
+
 _WORKERS = {"cell": _cell_run, "mixture_cell": _cell_run, "gas": _gas_run, "mixture_gas": _mixture_gas_run,
-            "onset": _onset_run}
+            "onset": _onset_run, "shaken_gas": _shaken_gas_run}
 
 
 def _work(run: RunSpec, path: str) -> tuple[str, float]:

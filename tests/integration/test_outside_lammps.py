@@ -1,0 +1,100 @@
+"""LAMMPS beside our engines (issue: an outside code): the contact law maps exactly onto
+LAMMPS' granular models (a grain on the floor, two grains head-on: LAMMPS and our soft engine
+restitute the same to the discretisation), the sampling steps, and the check's quick mode
+(slow tier). Skipped where LAMMPS is not installed (``pip install -e '.[lammps]'``)."""
+import math
+
+import numpy as np
+import pytest
+
+import edmd
+from edmd.engines.soft.engine import SoftEngine
+from paper_checks import _outside as o
+from paper_checks import outside_lammps as ol
+from paper_checks._common import Context
+
+needs_lammps = pytest.mark.skipif(not o.available(), reason="LAMMPS is not installed (pip install -e '.[lammps]')")
+BOX = edmd.ShakenBox(width=25e-3, depth=25e-3, height=100e-3, amplitude=0.0, gravity=0.0,
+                     partition_height=0.0, compartments=(1, 1))
+
+
+def _after(grains, pos, vel, steps, finer=1):
+    """Velocities after ``steps`` time steps of the soft engine and of LAMMPS from (pos, vel),
+    with the soft engine's contact law and its time step / ``finer``."""
+    dt = SoftEngine(BOX, grains, pos, vel, impact_speed=o.IMPACT_SPEED, threads=1).time_step / finer
+    soft = SoftEngine(BOX, grains, pos, vel, impact_speed=o.IMPACT_SPEED, threads=1, dt=dt)
+    steps *= finer
+    law = o.contact_law(soft)
+    lmp = o.lammps_class()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    try:
+        for c in o.shaken_box_commands(BOX, {**law, "radius": grains.radius}, law["dt"]):
+            lmp.command(c)
+        n = grains.n_grains
+        lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, pos.ravel().tolist(), vel.ravel().tolist())
+        lmp.command(f"set type 1 diameter {2 * grains.radius!r}")
+        lmp.command(f"set type 1 density {grains.density!r}")
+        lmp.command(f"run {steps}")
+        theirs = lmp.numpy.extract_atom("v")[:n].copy()
+    finally:
+        lmp.close()
+    soft.advance(steps * law["dt"])
+    return soft.vel.copy(), theirs, soft
+
+
+@needs_lammps
+def test_a_grain_on_the_floor_restitutes_alike():
+    g = edmd.Grains(n_grains=1, restitution=0.8)
+    pos, vel = np.array([[12e-3, 12e-3, g.radius + 1e-5]]), np.array([[0.0, 0.0, -0.3]])
+    ours, theirs, soft = _after(g, pos, vel, 300)
+    assert ours[0, 2] > 0 and theirs[0, 2] > 0                     # bounced, both
+    assert theirs[0, 2] == pytest.approx(ours[0, 2], rel=2e-3)
+    assert theirs[0, 2] / 0.3 == pytest.approx(0.8, abs=5e-3)      # eps, to the discretisation
+
+
+@needs_lammps
+def test_two_grains_head_on_restitute_alike():
+    """At the soft engine's step (50 a pair contact) LAMMPS restitutes 0.697 for eps 0.7 and
+    ours 0.6994: LAMMPS' error is of first order in the step (0.7037, 0.7018, 0.6997 at a half,
+    a quarter, an eighth of it; where the contact starts within a step), ours of second order
+    (0.69985, 0.69996, 0.69999). So the two agree to 0.5 % at the step the runs take and to
+    0.05 % at an eighth of it."""
+    g = edmd.Grains(n_grains=2, restitution=0.7)
+    r = g.radius
+    pos = np.array([[12e-3 - r - 5e-6, 12e-3, 50e-3], [12e-3 + r + 5e-6, 12e-3, 50e-3]])
+    vel = np.array([[0.2, 0.0, 0.0], [-0.2, 0.0, 0.0]])
+    for finer, rel in ((1, 5e-3), (8, 5e-4)):
+        ours, theirs, _ = _after(g, pos, vel, 200, finer)
+        eps_ours, eps_theirs = (ours[1, 0] - ours[0, 0]) / 0.4, (theirs[1, 0] - theirs[0, 0]) / 0.4
+        assert eps_theirs == pytest.approx(eps_ours, rel=rel)
+        assert eps_ours == pytest.approx(0.7, rel=1e-3)
+
+
+def test_the_sampled_step_divides_a_sampling_interval():
+    dt, k = o.sampled_step(0.025, 6.3e-7)
+    assert dt <= 6.3e-7 and k % o.CONTACT_STRIDE == 0
+    assert k * dt == pytest.approx(0.025 / o.PHASES, rel=1e-12)
+    assert 6.3e-7 / dt < 1 + o.CONTACT_STRIDE / k
+
+
+def test_the_blocks_and_the_profile_statistic():
+    rng = np.random.default_rng(1)
+    rec = lambda: {"height": rng.normal(1, 0.1, 80), "ke": rng.normal(2, 0.1, (80, o.PHASES)),  # noqa: E731
+                   "floor": rng.normal(3, 0.1, 80),
+                   "profile": rng.poisson(100, (80, len(o.HEIGHT_BINS) - 1))}
+    a, b = ol.blocks([rec(), rec()]), ol.blocks([rec(), rec()])
+    assert len(a["height"]) == 2 * 80 // o.BLOCK
+    assert ol.mean_err(a["height"])[0] == pytest.approx(1, abs=0.02)
+    chi2, bins = ol.profile_chi2(a["profile"], b["profile"])
+    assert bins == len(o.HEIGHT_BINS) - 1 and chi2 < 3                  # the same law
+    b["profile"][:, 0] *= 1.5
+    assert ol.profile_chi2(a["profile"], b["profile"])[0] > 3            # a different one
+    assert ol.amplitude(8.0) * (2 * math.pi * 40) ** 2 / 9.81 == pytest.approx(8.0)
+
+
+@pytest.mark.slow
+@needs_lammps
+def test_quick_check(tmp_path):
+    rows = ol.run(Context(out=tmp_path, quick=True, jobs=1))
+    assert rows[0].passed and rows[0].ours == 3
+    assert sum("against LAMMPS" in r.quantity for r in rows) == 2 * (len(ol.SCALARS) + 1)
+    assert (tmp_path / "outside_lammps.png").stat().st_size > 0

@@ -93,20 +93,41 @@ def shaken_box_commands(box, law: dict, dt: float) -> list[str]:
     if gx or gy or box.has_partitions:
         raise ValueError("the LAMMPS deck holds a box without partitions under a field along z")
     wall = _model(law, True)
-    return [
-        "units si", "atom_style sphere", "boundary f f f", "newton off", "comm_modify vel yes",
-        "atom_modify map array sort 0 0",
-        f"region box block 0 {lx!r} 0 {ly!r} 0 {h!r} units box", "create_box 1 box",
-        "pair_style granular", f"pair_coeff * * {_model(law, False)}",
-        "fix move all nve/sphere",
-        f"variable gz equal {gz!r}+{a!r}*sin({w!r}*time)", "fix field all gravity v_gz vector 0 0 1",
-        f"fix sides_x all wall/gran granular {wall} xplane 0 {lx!r}",
-        f"fix sides_y all wall/gran granular {wall} yplane 0 {ly!r}",
-        f"fix floor all wall/gran granular {wall} zplane 0 NULL contacts",
-        f"fix lid all wall/gran granular {wall} zplane NULL {h!r}",
-        f"neighbor {0.2 * law['radius']!r} bin", "neigh_modify delay 0 every 1 check yes",
-        f"timestep {dt!r}",
-    ]
+    return [*_common_commands(law, dt, f"0 {lx!r} 0 {ly!r} 0 {h!r}", ordered=True),
+            f"variable gz equal {gz!r}+{a!r}*sin({w!r}*time)", "fix field all gravity v_gz vector 0 0 1",
+            f"fix sides_x all wall/gran granular {wall} xplane 0 {lx!r}",
+            f"fix sides_y all wall/gran granular {wall} yplane 0 {ly!r}",
+            f"fix floor all wall/gran granular {wall} zplane 0 NULL contacts",
+            f"fix lid all wall/gran granular {wall} zplane NULL {h!r}"]
+
+
+def cell_commands(cell, law: dict, dt: float) -> list[str]:
+    """The LAMMPS deck of a :class:`edmd.SpaceGrainsCell` without partitions (SI units, z
+    from the pistons' mid-plane), before its atoms: the pistons are walls that wiggle, the
+    bottom one by +A sin(omega t), the top one by -A sin(omega t)."""
+    if cell.has_partitions or cell.piston_phase or any(cell.gravity) or math.isfinite(cell.drive_stop):
+        raise ValueError("the LAMMPS deck holds a cell without partitions, field or stop, its "
+                         "pistons in phase opposition")
+    lx, ly = cell.extent
+    half, reach, T = cell.piston_distance / 2, cell.z_range[1], cell.period
+    wall = _model(law, True)
+    return [*_common_commands(law, dt, f"0 {lx!r} 0 {ly!r} {-reach!r} {reach!r}"),
+            f"fix sides_x all wall/gran granular {wall} xplane 0 {lx!r}",
+            f"fix sides_y all wall/gran granular {wall} yplane 0 {ly!r}",
+            f"fix bottom all wall/gran granular {wall} zplane {-half!r} NULL wiggle z {cell.amplitude!r} {T!r}",
+            f"fix top all wall/gran granular {wall} zplane NULL {half!r} wiggle z {-cell.amplitude!r} {T!r}"]
+
+
+def _common_commands(law: dict, dt: float, extent: str, ordered: bool = False) -> list[str]:
+    """The deck's units, atoms, box (``extent``: xlo xhi ylo yhi zlo zhi [m]), pair contacts,
+    integrator, neighbour lists and step; ``ordered``: the atoms kept in their order (no
+    spatial sorting), so that per-atom arrays read on one rank keep it."""
+    return ["units si", "atom_style sphere", "boundary f f f", "newton off", "comm_modify vel yes",
+            *(["atom_modify map array sort 0 0"] if ordered else []),
+            f"region box block {extent} units box", "create_box 1 box",
+            "pair_style granular", f"pair_coeff * * {_model(law, False)}", "fix move all nve/sphere",
+            f"neighbor {0.2 * law['radius']!r} bin", "neigh_modify delay 0 every 1 check yes",
+            f"timestep {dt!r}"]
 
 
 class GasSampler:

@@ -1,0 +1,103 @@
+"""Our soft engine against LAMMPS on the same deck, per grain-step, on one core and two.
+
+    python benchmarks/bench_lammps.py [--n 4200] [--steps 2000]
+
+The deck: the paper's cell without partitions (its pistons, 30 x 30 mm, ``edmd.Grains.paper``:
+rough grains), N grains from our uniform start, the soft engine's contact law and time step
+in both codes (:mod:`paper_checks._outside`). Each code first runs a tenth of the steps
+(compiling or loading its kernels, building its neighbour lists), then ``--steps`` steps,
+timed by the wall clock: our soft engine on 1 and 2 numba threads, LAMMPS on 1 and 2 MPI
+ranks (``mpiexec`` of the mpich wheel; its own loop time). Printed: microseconds per
+grain-step and our cost against LAMMPS' (below 1: we are faster). Needs the ``[lammps]``
+extra and a quiet machine.
+"""
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import edmd  # noqa: E402
+from edmd.engines.soft.engine import SoftEngine  # noqa: E402
+from paper_checks import _outside as o  # noqa: E402
+
+CELL = edmd.SpaceGrainsCell(partition_height=0.0, compartments=(1, 1))
+
+
+def start(n: int, seed: int = 1):
+    """Positions and velocities of our uniform start of N ``Grains.paper`` in CELL."""
+    sim = edmd.Simulation(CELL, edmd.Grains.paper(n), seed=seed)
+    return sim.grains, sim.positions, sim.velocities
+
+
+def ours(n: int, steps: int, threads: int) -> float:
+    """Wall seconds per grain-step of our soft engine on ``threads`` threads."""
+    grains, pos, vel = start(n)
+    soft = SoftEngine(CELL, grains, pos, vel, threads=threads)
+    dt = soft.time_step
+    soft.advance(steps // 10 * dt)
+    t0 = time.perf_counter()
+    soft.advance(soft.time + steps * dt)
+    return (time.perf_counter() - t0) / (n * steps)
+
+
+def lammps(n: int, steps: int, ranks: int) -> float:
+    """Wall seconds per grain-step of LAMMPS on ``ranks`` MPI ranks (its loop time)."""
+    grains, pos, vel = start(n)
+    law = o.contact_law(SoftEngine(CELL, grains, pos, vel, threads=1))
+    with tempfile.TemporaryDirectory() as tmp:
+        state = Path(tmp) / "state.npz"
+        np.savez(state, pos=pos, vel=vel, radius=grains.radius, density=grains.density, steps=steps,
+                 law=json.dumps({**law, "radius": grains.radius}))
+        mpiexec = Path(sys.prefix) / "bin" / "mpiexec"
+        out = subprocess.run([str(mpiexec), "-n", str(ranks), sys.executable, __file__, "--worker", str(state)],
+                             capture_output=True, text=True, check=True).stdout
+    return float(out.split("loop:")[1].split()[0]) / (n * steps)
+
+
+def worker(state: str) -> None:
+    """One MPI rank of a LAMMPS run (``--worker``): prints the timed loop's wall seconds."""
+    s = np.load(state)
+    law = json.loads(str(s["law"]))
+    lmp = o.lammps_class()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    for c in o.cell_commands(CELL, law, law["dt"]):
+        lmp.command(c)
+    n = len(s["pos"])
+    lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, s["pos"].ravel().tolist(), s["vel"].ravel().tolist())
+    lmp.command(f"set type 1 diameter {2 * float(s['radius'])!r}")
+    lmp.command(f"set type 1 density {float(s['density'])!r}")
+    steps = int(s["steps"])
+    lmp.command(f"run {steps // 10}")
+    t0 = time.perf_counter()
+    lmp.command(f"run {steps}")
+    wall = time.perf_counter() - t0
+    if lmp.extract_setting("world_rank") == 0:
+        print(f"loop: {wall}")
+    lmp.close()
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--n", type=int, nargs="+", default=[4200])
+    p.add_argument("--steps", type=int, default=2000)
+    p.add_argument("--worker", help=argparse.SUPPRESS)
+    a = p.parse_args(argv)
+    if a.worker:
+        worker(a.worker)
+        return
+    print(f"the paper's cell without partitions, Grains.paper; us per grain-step (wall), {a.steps} steps")
+    print(f"{'N':>6} {'cores':>5} {'ours':>8} {'LAMMPS':>8} {'ours/LAMMPS':>12}")
+    for n in a.n:
+        for cores in (1, 2):
+            mine, theirs = ours(n, a.steps, cores), lammps(n, a.steps, cores)
+            print(f"{n:>6} {cores:>5} {1e6 * mine:>8.3f} {1e6 * theirs:>8.3f} {mine / theirs:>12.2f}")
+
+
+if __name__ == "__main__":
+    main()

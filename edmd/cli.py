@@ -160,6 +160,11 @@ def _add_simulation_options(p, *, sweep=False) -> None:
                         "above the floor (30)")
     g.add_argument("--partition-thickness", type=float, default=None,
                    help="thickness of the partitions [mm] (0: walls of no thickness)")
+    g.add_argument("--partition-restitution", type=float, default=None,
+                   help="restitution of every collision with a partition (default: the grains' "
+                        "wall restitution)")
+    g.add_argument("--partition-friction", type=float, default=None,
+                   help="friction coefficient of the partitions (default: the grains')")
     g.add_argument("--partition-gap", type=float, default=None,
                    help="shaken-box: bottom of the partitions above the floor [mm] (0)")
     g.add_argument("--compartments", type=_layout, default=None,
@@ -228,7 +233,7 @@ def _parameters(a) -> dict:
         if getattr(a, name) is not None:
             params[name] = getattr(a, name) * MM
     for name in ("frequency", "compartments", "restitution", "friction",
-                 "tangential_restitution", "wall_restitution"):
+                 "tangential_restitution", "wall_restitution", "partition_restitution", "partition_friction"):
         if getattr(a, name) is not None:
             params[name] = getattr(a, name)
     if a.gravity is not None:
@@ -417,6 +422,8 @@ VARIABLE = {"width": ("width", MM), "depth": ("depth", MM),
             "piston-distance": ("piston_distance", MM), "amplitude": ("amplitude", MM),
             "frequency": ("frequency", 1.0), "partition-height": ("partition_height", MM),
             "partition-thickness": ("partition_thickness", MM),
+            "partition-restitution": ("partition_restitution", 1.0),
+            "partition-friction": ("partition_friction", 1.0),
             "radius": ("radius", MM), "restitution": ("restitution", 1.0),
             "wall-restitution": ("wall_restitution", 1.0), "friction": ("friction", 1.0),
             "tangential-restitution": ("tangential_restitution", 1.0)}

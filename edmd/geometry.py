@@ -71,6 +71,10 @@ class Slab:
     ----------
     lo, hi : (float, float, float) [m]
         Its lowest and highest corners (``lo <= hi`` on every axis).
+    restitution, friction : float or None
+        Its material: the normal restitution and the friction coefficient of every grain's
+        collision with it, in every engine (None: each grain's wall restitution and friction,
+        as at the side walls and pistons). The tangential restitution stays the grains'.
 
     Examples
     --------
@@ -80,12 +84,15 @@ class Slab:
 
     lo: tuple[float, float, float]
     hi: tuple[float, float, float]
+    restitution: float | None = None
+    friction: float | None = None
 
     def __post_init__(self):
         lo, hi = _triple("lo", self.lo), _triple("hi", self.hi)
         _require("hi", self.hi, all(a <= b for a, b in zip(lo, hi)), f">= lo = {lo} on every axis [m]")
         object.__setattr__(self, "lo", lo)
         object.__setattr__(self, "hi", hi)
+        _require_material(self.restitution, self.friction)
 
     @property
     def thickness(self) -> tuple[float, float, float]:
@@ -379,7 +386,7 @@ class Container:
             lo, hi = np.array(s.lo), np.array(s.hi)
             others = [(o.lo, o.hi) for o in self.slabs if o is not s]
             faces, edges = lay.slab_masks(lo, hi, walls, others)
-            packed.append(((lo + hi) / 2, (hi - lo) / 2, faces, edges))
+            packed.append(((lo + hi) / 2, (hi - lo) / 2, faces, edges, s.restitution, s.friction))
         pistons = self.pistons
         return lay.pack(size=(lx, ly), piston_distance=h if pistons is None else pistons.distance,
                         z_mid=h / 2 if pistons is None else 0.0, z_range=self.z_range,
@@ -392,6 +399,8 @@ class Container:
     def to_attrs(self) -> dict:
         """Its fields as plain numbers (a run file's attributes)."""
         return {"size": self.size, "slabs": [x for s in self.slabs for x in (*s.lo, *s.hi)],
+                "slab_materials": [math.nan if x is None else x for s in self.slabs
+                                   for x in (s.restitution, s.friction)],
                 "pistons": None if self.pistons is None else
                 (self.pistons.amplitude, self.pistons.frequency, self.pistons.distance,
                  self.pistons.phase),
@@ -407,27 +416,31 @@ class Container:
             flat = list(flat or ())
             return [(tuple(flat[k:k + 3]), tuple(flat[k + 3:k + 6])) for k in range(0, len(flat), 6)]
         pistons = values.get("pistons")
-        return cls(size=values["size"], slabs=[Slab(lo, hi) for lo, hi in sixes(values.get("slabs"))],
+        boxes = sixes(values.get("slabs"))
+        m = [None if math.isnan(x) else float(x) for x in values.get("slab_materials", ())] \
+            or [None] * (2 * len(boxes))
+        return cls(size=values["size"],
+                   slabs=[Slab(lo, hi, m[2 * k], m[2 * k + 1]) for k, (lo, hi) in enumerate(boxes)],
                    pistons=None if pistons is None else Pistons(*pistons),
                    shaking=values.get("shaking"), gravity=values.get("gravity", (0.0, 0.0, 0.0)),
                    compartments=sixes(values["compartments"]) if values.get("compartments") else None,
                    drive_stop=values.get("drive_stop", math.inf))
 
 
-def _lattice_slabs(extent, compartments, thickness, z_lo, z_hi) -> tuple:
+def _lattice_slabs(extent, compartments, thickness, z_lo, z_hi, material=(None, None)) -> tuple:
     """The partitions of a k x m lattice of compartments as slabs: the planes x = j width / k
     from wall to wall, then y = j depth / m, each ``thickness`` [m] thick, from ``z_lo`` to
-    ``z_hi`` [m]. With a thickness, the y partitions stop at the x partitions' faces (the slabs
-    touch, they do not overlap)."""
+    ``z_hi`` [m], of ``material`` (restitution, friction). With a thickness, the y partitions
+    stop at the x partitions' faces (the slabs touch, they do not overlap)."""
     (lx, ly), (k, m) = extent, compartments
     t = thickness / 2
     xs = [j * (lx / k) for j in range(1, k)]
-    slabs = [Slab((x - t, 0.0, z_lo), (x + t, ly, z_hi)) for x in xs]
+    slabs = [Slab((x - t, 0.0, z_lo), (x + t, ly, z_hi), *material) for x in xs]
     stops = [0.0, *([x for xc in xs for x in (xc - t, xc + t)] if t > 0 else []), lx]
     for j in range(1, m):
         y = j * (ly / m)
         for a, b in zip(stops[::2], stops[1::2]):
-            slabs.append(Slab((a, y - t, z_lo), (b, y + t, z_hi)))
+            slabs.append(Slab((a, y - t, z_lo), (b, y + t, z_hi), *material))
     return tuple(slabs)
 
 
@@ -451,6 +464,15 @@ class _Lattice:
     def has_partitions(self) -> bool:
         """True when partition walls exist (h > 0 and more than one compartment)."""
         return self.partition_height > 0 and self.n_compartments > 1
+
+    def _partitions_text(self) -> str:
+        """The partitions' thickness and material in a summary line (empty by default)."""
+        parts = [f"{self.partition_thickness / MM:g} mm thick"] if self.partition_thickness else []
+        if self.partition_restitution is not None:
+            parts.append(f"eps {self.partition_restitution:g}")
+        if self.partition_friction is not None:
+            parts.append(f"mu {self.partition_friction:g}")
+        return f" ({', '.join(parts)})" if parts else ""
 
     @property
     def compartment_size(self) -> tuple[float, float]:
@@ -519,6 +541,7 @@ class _Lattice:
         t, (cx, cy) = self.partition_thickness, self.compartment_size
         _require("partition_thickness", t, 0 <= t < min(cx, cy),
                  f"in [0, {min(cx, cy):g}) [m] (thinner than a compartment)")
+        _require_material(self.partition_restitution, self.partition_friction, "partition_")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -562,6 +585,9 @@ class SpaceGrainsCell(_Lattice):
     piston_phase : float [rad]
         Lag of the top piston behind the bottom one's mirror, in [0, pi] (:class:`Pistons`):
         0 the paper's phase opposition, pi the two moving together (the cell's length fixed).
+    partition_restitution, partition_friction : float or None
+        The partitions' material (:class:`Slab`): the restitution and friction of every
+        collision with a partition (None: the grains' wall restitution and friction).
     """
 
     width: float = 30e-3
@@ -575,6 +601,8 @@ class SpaceGrainsCell(_Lattice):
     gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     partition_thickness: float = 0.0
     piston_phase: float = 0.0
+    partition_restitution: float | None = None
+    partition_friction: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "gravity", _field_vector(self.gravity))
@@ -656,14 +684,15 @@ class SpaceGrainsCell(_Lattice):
         return (f"cell: {lx / MM:g} x {ly / MM:g} mm, L = {self.piston_distance / MM:g} mm, "
                 f"A = {self.amplitude / MM:g} mm, f = {self.frequency:g} Hz, "
                 f"h = {self.partition_height / MM:g} mm"
-                + (f" ({self.partition_thickness / MM:g} mm thick)" if self.partition_thickness else "")
+                + self._partitions_text()
                 + (f", top piston lagging {self.piston_phase:g} rad" if self.piston_phase else "")
                 + f", compartments {k}x{m}, drive stops: {stop}{g}")
 
     def container(self) -> Container:
         """This cell as a :class:`Container` of parts."""
         h = self.partition_height / 2
-        slabs = (_lattice_slabs(self.extent, self.compartments, self.partition_thickness, -h, h)
+        slabs = (_lattice_slabs(self.extent, self.compartments, self.partition_thickness, -h, h,
+                                (self.partition_restitution, self.partition_friction))
                  if self.has_partitions else ())
         return Container(size=(*self.extent, self.piston_distance + 2 * self.amplitude),
                          pistons=Pistons(self.amplitude, self.frequency, self.piston_distance,
@@ -712,6 +741,8 @@ class ShakenBox(_Lattice):
         Bottom of the partitions above the floor.
     partition_thickness : float [m]
         Thickness of the partitions (0: walls of no thickness), as in :class:`SpaceGrainsCell`.
+    partition_restitution, partition_friction : float or None
+        The partitions' material, as in :class:`SpaceGrainsCell`.
     """
 
     width: float = 50e-3
@@ -724,6 +755,8 @@ class ShakenBox(_Lattice):
     partition_height: float = 30e-3
     partition_gap: float = 0.0
     partition_thickness: float = 0.0
+    partition_restitution: float | None = None
+    partition_friction: float | None = None
 
     #: The shaking never stops (``Simulation.stop_drive`` is for the SpaceGrains cell).
     drive_stop = math.inf
@@ -822,14 +855,15 @@ class ShakenBox(_Lattice):
                 "gravity ({:g}, {:g}, {:g}) m/s^2".format(*self.gravity)
                 + f" (Gamma = {self.gamma:.4g}), partitions "
                 f"{self.partition_gap / MM:g}..{self.partition_height / MM:g} mm"
-                + (f" ({self.partition_thickness / MM:g} mm thick)" if self.partition_thickness else "")
+                + self._partitions_text()
                 + f", compartments {k}x{m}")
 
     def container(self) -> Container:
         """This box as a :class:`Container` of parts: a floor and a lid at rest, the field of
         the shaken frame."""
         slabs = (_lattice_slabs(self.extent, self.compartments, self.partition_thickness,
-                                self.partition_gap, self.partition_height)
+                                self.partition_gap, self.partition_height,
+                                (self.partition_restitution, self.partition_friction))
                  if self.has_partitions else ())
         return Container(size=(*self.extent, self.height), shaking=(self.amplitude, self.frequency),
                          gravity=self.gravity, slabs=slabs,
@@ -838,6 +872,18 @@ class ShakenBox(_Lattice):
     def kernel_array(self) -> np.ndarray:
         """The float64 array read by the kernels (:mod:`edmd.layout`)."""
         return self.container().kernel_array()
+
+
+def _require_material(restitution, friction, prefix="") -> None:
+    """A slab's (or the partitions') restitution in (0, 1] and friction >= 0, or None."""
+    if restitution is not None:
+        _require(f"{prefix}restitution", restitution,
+                 isinstance(restitution, (int, float, np.floating)) and 0 < restitution <= 1,
+                 "in (0, 1], or None (the grains' wall restitution)")
+    if friction is not None:
+        _require(f"{prefix}friction", friction,
+                 isinstance(friction, (int, float, np.floating)) and math.isfinite(friction) and friction >= 0,
+                 ">= 0, or None (the grains' friction)")
 
 
 def _require_phase(name, phase) -> None:

@@ -2,9 +2,10 @@
 its slots.
 
 A container packs itself (``kernel_array()``, through :func:`pack`) into one float64 array: a
-header of fixed slots (the box, the pistons' motion, the field) followed by its slabs, eight
-numbers each: the centre and half-extents [m] of an axis-aligned solid box and two masks of
-its live features (faces, edges and corners a grain can reach first). Every kernel reads the
+header of fixed slots (the box, the pistons' motion, the field) followed by its slabs, ten
+numbers each: the centre and half-extents [m] of an axis-aligned solid box, two masks of
+its live features (faces, edges and corners a grain can reach first) and its material (a
+restitution and a friction coefficient, -1 where the grains' own wall values hold). Every kernel reads the
 array through the jittable accessors below, never by index, so that a new slot or part is
 added here and in the container that packs it.
 
@@ -20,8 +21,9 @@ from ._jit import jit_inline
 
 _KIND, _LX, _LY, _LZ, _AMP, _OMEGA, _PERIOD, _DRIVE_STOP, _ZMIN, _ZMAX, _INV_LX, _ZMID, _GX, \
     _GY, _GZ, _SHAKE, _FIELD, _NSLAB, _PHASE, HEADER = range(20)
-#: Numbers per slab: centre (3), half-extents (3), live faces, live edges and corners.
-SLAB_SIZE = 8
+#: Numbers per slab: centre (3), half-extents (3), live faces, live edges and corners,
+#: restitution and friction (-1: the grains' wall values).
+SLAB_SIZE = 10
 KIND_CELL, KIND_BOX = 0, 1
 
 
@@ -52,9 +54,10 @@ def pack(*, periodic=False, size, piston_distance=None, z_mid=0.0, z_range, ampl
         The constant part of the field.
     shaking : float [m]
         Amplitude of a box shaken as a whole along z (its frame's field A omega^2 sin(omega t)).
-    slabs : sequence of (centre, half, faces, edges)
-        Each slab's centre and half-extents [m] and the bit masks of its live faces (6 bits)
-        and of its live edges (bits 0-11) and corners (bits 12-19).
+    slabs : sequence of (centre, half, faces, edges, restitution, friction)
+        Each slab's centre and half-extents [m], the bit masks of its live faces (6 bits)
+        and of its live edges (bits 0-11) and corners (bits 12-19), and its restitution and
+        friction (None: the grains' wall values).
     piston_phase : float [rad]
         Lag of the top piston behind the mirror of the bottom one (:class:`edmd.Pistons`).
     """
@@ -76,10 +79,12 @@ def pack(*, periodic=False, size, piston_distance=None, z_mid=0.0, z_range, ampl
     g[_FIELD] = float(any(gravity) or shaking > 0)
     g[_NSLAB] = len(slabs)
     g[_PHASE] = piston_phase
-    for i, (centre, half, faces, edges) in enumerate(slabs):
+    for i, (centre, half, faces, edges, restitution, friction) in enumerate(slabs):
         at = HEADER + SLAB_SIZE * i
         g[at:at + 3], g[at + 3:at + 6] = centre, half
         g[at + 6], g[at + 7] = faces, edges
+        g[at + 8] = -1.0 if restitution is None else restitution
+        g[at + 9] = -1.0 if friction is None else friction
     return g
 
 
@@ -204,6 +209,18 @@ def slab_faces(g, i):
 def slab_edges(g, i):
     """Bit mask of the live edges (bits 0-11) and corners (bits 12-19) of slab i."""
     return int(g[HEADER + SLAB_SIZE * i + 7])
+
+
+@jit_inline
+def slab_restitution(g, i):
+    """Restitution of slab i (-1: the grains' wall restitution)."""
+    return g[HEADER + SLAB_SIZE * i + 8]
+
+
+@jit_inline
+def slab_friction(g, i):
+    """Friction coefficient of slab i (-1: the grains' own)."""
+    return g[HEADER + SLAB_SIZE * i + 9]
 
 
 def slab_masks(lo, hi, walls, others=()) -> tuple[int, int]:

@@ -287,8 +287,10 @@ class Mixture:
         ns = self.n_species
         return np.array([[self.pair_value(name, i, j) for j in range(ns)] for i in range(ns)])
 
-    def soft_contact(self, i: int, j: int | None, impact_speed: float) -> "SoftContact":
-        """Spring-dashpot contact of species i with species j (``j=None``: with a wall).
+    def soft_contact(self, i: int, j: int | None, impact_speed: float,
+                     restitution: float | None = None) -> "SoftContact":
+        """Spring-dashpot contact of species i with species j (``j=None``: with a wall, of
+        ``restitution``, default the species' wall restitution).
 
         One stiffness for every contact, chosen as for one species from the heaviest
         species' pair (its largest overlap R/100 at ``impact_speed``); the damping restitutes
@@ -296,8 +298,8 @@ class Mixture:
         heavy = max(self.species, key=lambda g: g.mass)
         a = self.species[i]
         if j is None:
-            return SoftContact.from_grains(heavy, impact_speed, a.effective_wall_restitution,
-                                           effective_mass=a.mass)
+            eps = a.effective_wall_restitution if restitution is None else restitution
+            return SoftContact.from_grains(heavy, impact_speed, eps, effective_mass=a.mass)
         b = self.species[j]
         return SoftContact.from_grains(heavy, impact_speed, self.pair_value("restitution", i, j),
                                        effective_mass=a.mass * (b.mass / (a.mass + b.mass)))

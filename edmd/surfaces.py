@@ -87,6 +87,16 @@ def piston_acceleration_inward(t, side, geom):
 
 
 @jit_inline
+def wall_material(kind, code, geom, restitution, friction):
+    """Restitution and friction of a grain's collision with surface (kind, code): a slab's
+    own material where it has one, else the grain's wall ``restitution`` and ``friction``."""
+    if kind == EV_PISTON or code < SLAB_CODE:
+        return restitution, friction
+    e, mu = lay.slab_restitution(geom, code - SLAB_CODE), lay.slab_friction(geom, code - SLAB_CODE)
+    return (restitution if e < 0.0 else e), (friction if mu < 0.0 else mu)
+
+
+@jit_inline
 def piston_contact_speeds(t, side, geom, tc):
     """Velocity [m/s] of a piston at t [s] and the least speed [m/s] a grain leaves it with, the
     ``v_min`` of :func:`edmd.physics.collide_piston`: ``CARRY_FLIGHT a tc / 2`` while the

@@ -151,6 +151,9 @@ class RunSpec:
             parts.append(f"thick={p['partition_thickness'] * 1e3:g}mm")
         if p.get("piston_phase"):
             parts.append(f"phase={p['piston_phase']:.3g}")
+        for key, short in (("partition_restitution", "epsp"), ("partition_friction", "mup")):
+            if p.get(key) is not None:
+                parts.append(f"{short}={p[key]:g}")
         if p.get("fillings"):
             parts.append("start=" + "-".join(str(k) for k in p["fillings"]))
         parts += [f"N={self.n_grains}", f"seed={self.seed}", f"T={self.n_periods}"]

@@ -40,7 +40,7 @@ from ._records import cell_summary, spec
 from .diagonal import emptied_stage
 
 FULL = {"n": (3200, 4200), "seeds": tuple(range(1, 151)), "periods": 1200,
-        "variant_n": 4200, "variant_seeds": tuple(range(1, 61))}
+        "variant_n": 4200, "variant_seeds": tuple(range(1, 31))}
 QUICK = {"n": (1200,), "seeds": (1, 2), "periods": 60, "variant_n": 1200, "variant_seeds": (1,)}
 #: The paper's cell, then what each variant changes in it (a function of N: the run's
 #: parameters); the variants run at one N, after the paper's cell (a later stage).
@@ -49,6 +49,7 @@ VARIANTS = {
     BASE: lambda n: {},
     "partitions 4 mm thick": lambda n: {"partition_thickness": 4e-3},
     "pistons moving together": lambda n: {"piston_phase": math.pi},
+    "smooth elastic partitions": lambda n: {"partition_restitution": 1.0, "partition_friction": 0.0},
     "one trap at the start": lambda n: {"fillings": (n - 3 * (n // 6), n // 6, n // 6, n // 6)},
 }
 #: Compartment states by their share of N: gas below GROWING, a trap from TRAP.

@@ -189,6 +189,7 @@ class OracleEngine(LazyEngine):
                 continue
             self._move(i, t)
             eps, mu, beta0, tc = self._walls(self.species[i])
+            eps, mu = sf.wall_material(kind, j, self.geom, eps, mu)
             e, elastic = ph.restitution_with_tc(eps, t, self.t_last[i], self.t_last[i], tc)
             if kind == ph.EV_PISTON:
                 vp, v_min = sf.piston_contact_speeds(t, j, self.geom, tc)

@@ -98,13 +98,15 @@ def test_run_resume_info(reference, tmp_path):
             "--piston-distance", "40", "--amplitude", "4", "--frequency", "12",
             "--partition-height", "20", "--compartments", "2x1", "--radius", "0.6",
             "--restitution", "0.8", "--wall-restitution", "0.95", "--fillings", "30,10",
-            "--stop-drive-at", "2", "--piston-phase", "180", "--out", tmp_path / "small.h5")
+            "--stop-drive-at", "2", "--piston-phase", "180", "--partition-restitution", "1",
+            "--partition-friction", "0", "--out", tmp_path / "small.h5")
     assert "events_per_s=" in p.stderr and "<" in p.stderr  # progress bar: events/s, ETA
     rf = read_run_file(tmp_path / "small.h5")
     c, g = rf.container, rf.grains
     assert c.width == pytest.approx(0.02) and c.frequency == 12 and c.compartments == (2, 1)
     assert c.drive_stop == pytest.approx(2 / 12) and g.radius == pytest.approx(6e-4)
     assert c.piston_phase == pytest.approx(math.pi)
+    assert (c.partition_restitution, c.partition_friction) == (1.0, 0.0)
     assert g.wall_restitution == 0.95 and rf.run.fillings[0].tolist() == [30, 10]
 
 

@@ -1,6 +1,7 @@
 """Cells built from parts: slabs (partitions of any thickness, blocks) met exactly by the event
 engine at their faces, edges and corners; zero thickness reproduces the zero-thickness walls of
 before event for event; no grain ever enters a slab."""
+import dataclasses
 import hashlib
 import json
 import math
@@ -133,6 +134,36 @@ def test_elastic_grains_keep_their_energy_with_slabs_in_gravity(gravity, layout)
     assert st["wall_collisions"] > 100 and st["edge_collisions"] > 0
     assert energy() == pytest.approx(e0, rel=1e-11)
     _assert_outside_slabs(sim)
+
+
+@pytest.mark.parametrize("engine", ["event", "soft"])
+def test_a_slab_of_its_own_material_restitutes_its_own(engine):
+    """Rough grains (wall restitution 0.9, mu 0.3) in a cell whose block has restitution 0.5
+    and no friction: a grain meeting the block's top face obliquely leaves with -0.5 times its
+    normal velocity, its tangential velocity and spin untouched; one meeting a side wall
+    head-on leaves with -0.9 times its own. The event engine exactly; the soft engine exactly
+    as smooth grains of wall restitution 0.5 meet a block of no material of its own (both
+    0.2013 for 0.2: its contact's discretisation at eps 0.5, 0.2005 at a quarter of the step)."""
+    own = edmd.Slab(BLOCK.lo, BLOCK.hi, restitution=0.5, friction=0.0)
+    cell = dataclasses.replace(CELL_WITH_BLOCK, slabs=[own])
+    x0, v0 = _start("face")
+    x1, v1 = np.array([3e-3, 25e-3, -15e-3]), np.array([-0.4, 0.0, 0.0])
+
+    def after(container, **grains):
+        sim = edmd.Simulation(container, edmd.Grains(n_grains=2, radius=R, **grains), seed=0,
+                              positions=[x0, x1], velocities=[v0, v1], engine=engine)
+        sim.engine.advance(0.0105)
+        return sim.velocities, sim.angular_velocities
+
+    v, w = after(cell, restitution=0.9, friction=0.3)
+    tol = 1e-12 if engine == "event" else 1e-2
+    assert v[0, 2] == pytest.approx(-0.5 * v0[2], rel=tol)
+    np.testing.assert_allclose(v[0, :2], v0[:2], rtol=1e-12)
+    assert np.abs(w[0]).max() < 1e-9
+    assert v[1, 0] == pytest.approx(-0.9 * v1[0], rel=tol)
+    if engine == "soft":
+        reference, _ = after(CELL_WITH_BLOCK, restitution=0.9, wall_restitution=0.5)
+        np.testing.assert_allclose(v[0], reference[0], rtol=1e-12)
 
 
 def _assert_outside_slabs(sim):

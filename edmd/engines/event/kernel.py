@@ -444,10 +444,10 @@ def advance(S, C, E, Q, t_end, geom, params, periodic, counters, log, log_len, b
         else:   # wall, edge or piston
             _move(S, g, t, geom)
             r = species_row(params, S.species[g])
-            tc, mu, beta0 = params[r + SP_TC_WALL], params[r + SP_MU_WALL], params[r + SP_BETA0_WALL]
+            tc, beta0 = params[r + SP_TC_WALL], params[r + SP_BETA0_WALL]
             radius = S.radius[g]
-            e, elastic = ph.restitution_with_tc(params[r + SP_EPS_WALL], t, S.t_last[g],
-                                                S.t_last[g], tc)
+            eps, mu = sf.wall_material(kind, code, geom, params[r + SP_EPS_WALL], params[r + SP_MU_WALL])
+            e, elastic = ph.restitution_with_tc(eps, t, S.t_last[g], S.t_last[g], tc)
             if kind == ph.EV_PISTON:
                 vp, v_min = sf.piston_contact_speeds(t, code, geom, tc)
                 hit = ph.collide_piston(S.vel, S.omega, g, code, vp, v_min, e, mu, beta0, radius)

@@ -283,9 +283,13 @@ class SoftEngine(Engine):
         if not (math.isfinite(skin) and skin >= 0):
             raise ParameterError(f"skin={skin!r} must be >= 0 [m]")
         mu = mix.pair_table("friction")
-        p = np.zeros(k.S_HEAD + ns * k.SW_SIZE + ns * ns * k.SPP_SIZE)
+        n_slabs = lay.n_slabs(self.geom)
+        materials = [(lay.slab_restitution(self.geom, i), lay.slab_friction(self.geom, i))
+                     for i in range(n_slabs)]
+        p = np.zeros(k.S_HEAD + ns * k.SW_SIZE + ns * ns * k.SPP_SIZE + n_slabs * ns * k.SSL_SIZE)
         p[k.S_KN], p[k.S_SKIN], p[k.S_RADIUS] = self.pair_contact.stiffness, skin, r_max
-        p[k.S_ROT] = float(mu.max() > 0 or any(g.friction > 0 for g in mix.species))
+        p[k.S_ROT] = float(mu.max() > 0 or any(g.friction > 0 for g in mix.species)
+                           or any(f > 0 for _e, f in materials))
         p[k.S_SPECIES] = ns
         for a, g in enumerate(mix.species):
             r = k.wall_row(p, a)
@@ -295,6 +299,10 @@ class SoftEngine(Engine):
                 r = k.pair_row(p, a, b)
                 p[r + k.SPP_GAMMA], p[r + k.SPP_MU] = self.pair_contacts[a][b].damping, mu[a, b]
                 p[r + k.SPP_KT] = self._kt[a][b]
+            for i, (eps, friction) in enumerate(materials):    # a slab's own material, or the walls'
+                r = k.slab_row(p, i, a)
+                own = mix.soft_contact(a, None, v, restitution=eps) if eps >= 0 else self.wall_contacts[a]
+                p[r + k.SSL_GAMMA], p[r + k.SSL_MU] = own.damping, friction if friction >= 0 else g.friction
         self.params = p
         radius, mass = mix.per_grain("radius"), mix.per_grain("mass")
         self.props = k.GrainProps(radius, mass, INERTIA_FACTOR * mass * radius**2,

@@ -45,10 +45,12 @@ GrainProps = namedtuple("GrainProps", "radius mass inertia species")
 # the float parameter array: a header (one stiffness for every contact, the Verlet skin, the
 # largest radius, whether any contact has friction, the number of species), then a row of
 # SW_SIZE numbers for each species against the walls, then a row of SPP_SIZE numbers for each
-# ordered pair of species
+# ordered pair of species, then a row of SSL_SIZE numbers for each slab and species (the
+# slab's material, or copies of the species' wall row)
 S_KN, S_SKIN, S_RADIUS, S_ROT, S_SPECIES, S_HEAD = range(6)
 SW_GAMMA, SW_MU, SW_KT, SW_SIZE = range(4)
 SPP_GAMMA, SPP_MU, SPP_KT, SPP_SIZE = range(4)
+SSL_GAMMA, SSL_MU, SSL_SIZE = range(3)
 # indices of the counters array
 (SC_STEPS, SC_PAIR, SC_WALL, SC_EDGE, SC_PISTON, SC_REBUILDS, SC_SIZE) = range(7)
 # exit status of advance()
@@ -66,6 +68,13 @@ def pair_row(params, a, b):
     """Index in ``params`` of the row of the ordered species pair (a, b)."""
     ns = int(params[S_SPECIES])
     return S_HEAD + ns * SW_SIZE + (a * ns + b) * SPP_SIZE
+
+
+@jit_inline
+def slab_row(params, k, s):
+    """Index in ``params`` of the row of slab k against species s."""
+    ns = int(params[S_SPECIES])
+    return S_HEAD + ns * SW_SIZE + ns * ns * SPP_SIZE + (k * ns + s) * SSL_SIZE
 
 
 # -- cells and the Verlet list -------------------------------------------------------------------
@@ -209,8 +218,7 @@ def _wall_force_on(i, pistons, pos, pos_old, vel, omega, geom, params, props, co
     radius = props.radius[i]
     r = wall_row(params, props.species[i])
     kn, gam = params[S_KN], params[r + SW_GAMMA]
-    kt, mu = params[r + SW_KT], params[r + SW_MU]
-    rot = mu > 0.0
+    kt, mu_walls = params[r + SW_KT], params[r + SW_MU]
     lx, ly = lay.size_x(geom), lay.size_y(geom)
     n_slabs = lay.n_slabs(geom)
     zb, zt, zb_old, zt_old = pistons[0], pistons[2], pistons[4], pistons[5]
@@ -239,11 +247,14 @@ def _wall_force_on(i, pistons, pos, pos_old, vel, omega, geom, params, props, co
         overlap = radius - d
         if overlap <= 0.0 or (nx == 0.0 and ny == 0.0 and nz == 0.0):
             continue                     # apart, or the centre on a slab: no normal
-        if kind == ph.EV_WALL and code >= sf.SLAB_CODE and \
-                (nx != 0.0) + (ny != 0.0) + (nz != 0.0) > 1:
-            counter = 1
+        g_f, mu = gam, mu_walls
+        if kind == ph.EV_WALL and code >= sf.SLAB_CODE:
+            q = slab_row(params, code - sf.SLAB_CODE, props.species[i])
+            g_f, mu = params[q + SSL_GAMMA], params[q + SSL_MU]
+            if (nx != 0.0) + (ny != 0.0) + (nz != 0.0) > 1:
+                counter = 1
         ax, ay, az, bx, by, bz = _wall_force(nx, ny, nz, overlap, vx, vy, vz - wall_vz,
-                                             wx, wy, wz, kn, gam, kt, mu, radius, rot)
+                                             wx, wy, wz, kn, g_f, kt, mu, radius, mu > 0.0)
         fx += ax
         fy += ay
         fz += az

@@ -222,6 +222,9 @@ def test_containers_of_parts_through_files_and_the_command_line(tmp_path):
     sim.run(3, out=tmp_path / "block.h5")
     rf = edmd.read_run_file(tmp_path / "block.h5")
     assert rf.container == CELL_WITH_BLOCK
+    lossy = dataclasses.replace(CELL_WITH_BLOCK, slabs=[edmd.Slab(BLOCK.lo, BLOCK.hi, restitution=0.5)])
+    edmd.Simulation(lossy, edmd.Grains(n_grains=20), seed=1).run(1, out=tmp_path / "lossy.h5")
+    assert edmd.read_run_file(tmp_path / "lossy.h5").container == lossy
     again = edmd.Simulation.resume(tmp_path / "block.h5", n_periods=5)
     assert again.n_samples == 5
     res = edmd.sweep({"container": CELL_WITH_BLOCK}, {"n_grains": [30, 40]}, n_periods=2,
@@ -244,6 +247,11 @@ def test_containers_of_parts_through_files_and_the_command_line(tmp_path):
     found = sorted(edmd.read_run_file(p).container.partition_thickness
                    for p in (tmp_path / "thick").glob("*.h5"))
     assert found == pytest.approx([0.0, 2e-3])
+    assert main(["run", "--container", "shaken-box", "--grains", "40", "--periods", "1",
+                 "--partition-restitution", "0.6", "--out", str(tmp_path / "box.h5"), "--quiet"]) == 0
+    box = edmd.read_run_file(tmp_path / "box.h5").container
+    assert box.partition_restitution == 0.6 and box.partition_friction is None
+    assert "eps 0.6" in box.summary()
 
 
 def test_slab_and_container_parameters_are_refused_by_name():

@@ -26,12 +26,22 @@ Then three models built from these MD runs only, iterated from uniform starts
 measured against n_i alone (the reduced model's assumption), against n_i and the side
 neighbours' filling, and the latter with the shares measured for each state of the source;
 their diagonal share among two-trap finals against MD's Wilson interval (the issue's goal),
-asserted once MD has :data:`MIN_FINALS` two-trap finals at that N. The measurements are INFO.
-The quick mode (slow tier): N = 1200, seeds 1-2, 60 periods (bins of 50 observations).
+asserted once MD has :data:`MIN_FINALS` two-trap finals at that N; beside it the regimes of
+their finals against MD's (whether the thresholds move), and the emptied stage (one
+compartment below 8 %, :func:`paper_checks.diagonal.emptied_stage`): the mean filling of
+the emptied compartment's diagonal and side neighbours, MD against each model.
+
+What in the physics or the geometry makes MD prefer a pair: :data:`VARIANTS` of the cell at
+N = 4200 (partitions 4 mm thick, smooth elastic partitions, the pistons moving together, a
+start with half of the grains in one compartment), the diagonal share of each with its
+interval (a second figure, with the emptied stage). The measurements are INFO.
+The quick mode (slow tier): N = 1200, seeds 1-2, 60 periods (bins of 50 observations), one
+run of each variant.
 """
 from __future__ import annotations
 
 import math
+from collections import Counter
 
 import numpy as np
 
@@ -271,6 +281,16 @@ def iterate(law, shares, n_grains: int, periods: int, *, realisations: int = REA
     return out
 
 
+def regime_counts(records) -> dict:
+    """{regime: number of the records whose last 50 periods are in it}."""
+    return dict(Counter(regime(final_shares(r)) for r in records))
+
+
+def regimes_text(counts: dict) -> str:
+    total = sum(counts.values())
+    return ", ".join(f"{r} {c / total:.2f}" for r, c in sorted(counts.items())) if total else "none"
+
+
 def variant_rows(found) -> list[Check]:
     """Per variant at its N: the diagonal share of the two-trap finals (Wilson interval) and
     the regimes of the finals."""
@@ -282,9 +302,7 @@ def variant_rows(found) -> list[Check]:
             continue
         k, total = pairs(recs)
         lo, hi = wilson(k, total)
-        counts = {}
-        for r in recs:
-            counts[regime(final_shares(r))] = counts.get(regime(final_shares(r)), 0) + 1
+        counts = regime_counts(recs)
         rows.append(Check("fig4_pairs", f"N = {n}, {v}: diagonal pairs among the two-trap finals (MD)",
                           (k, total), "mostly diagonal (Fig. 4)", "Wilson 95 % interval", "INFO",
                           note=f"share {k / total if total else math.nan:.2f} ({lo:.2f}-{hi:.2f}); "
@@ -341,9 +359,14 @@ def run(ctx: Context) -> list[Check]:
         md_k, md_total = pairs(md)
         md_lo, md_hi = wilson(md_k, md_total)
         emptied[("MD", n)] = emptied_stage([r["fillings"] for r in md])
+        md_regimes = regime_counts(md)
         for name, with_side, split in zip(MODELS, (False, True, True), (overall, overall, by_state)):
             runs = iterate(outflow_table(obs, with_side), split, n, periods)
             k, total = model[(name, n)] = pairs([{"fillings": r} for r in runs])
+            rows.append(Check("fig4_pairs", f"N = {n}: regimes of the finals, the model of the {name} "
+                              "against MD", regimes_text(regime_counts([{"fillings": r} for r in runs])),
+                              regimes_text(md_regimes), "shares of the runs (the thresholds)", "INFO",
+                              note=f"{REALISATIONS} realisations; {len(md)} MD runs"))
             emptied[(name, n)] = emptied_stage(runs)
             lo, hi = wilson(k, total)
             enough = md_total >= MIN_FINALS and total > 0

@@ -219,7 +219,12 @@ def memory(obs) -> float:
 #: The models, from the MD runs only: the outflow per grain measured against n_i alone (the
 #: reduced model's assumption), against n_i and the side neighbours' filling, and the latter
 #: with the shares of the outflow measured for each state of the source.
-MODELS = ("own filling", "own and side fillings", "own and side fillings, shares by state")
+MODELS = ("own filling", "own and side fillings", "own and side fillings, shares by state",
+          "own and side fillings, shares by state, memory")
+#: The models' names in the figures.
+SHORT = dict(zip(MODELS, ("own filling", "+ side filling", "+ shares by state", "+ memory")))
+#: Windows [periods] over which the outflow's residuals are summed (:func:`memory_growth`).
+WINDOWS = (1, 10, 50, 100, 200)
 #: Bins of the model tables [grains]: n_i, and the side neighbours' filling.
 TABLE_BINS = (50, 200)
 REALISATIONS = 1000
@@ -250,12 +255,46 @@ def outflow_table(obs, with_side: bool):
     return law
 
 
+def memory_growth(obs, law, windows=WINDOWS) -> np.ndarray:
+    """R(K): the variance of a compartment's outflow residuals (X_i - law(n_i, side_i))
+    summed over K successive periods, over K times that of one period, for each K of
+    ``windows`` (1 for memoryless draws at every K)."""
+    resid = obs["x"] - law(obs["n"], obs["side"])
+    series = [resid[obs["series"] == s] for s in np.unique(obs["series"])]
+    out = []
+    for k in windows:
+        sums = np.concatenate([r[:len(r) // k * k].reshape(-1, k).sum(axis=1) for r in series if len(r) >= k])
+        out.append(sums.var() / (k * resid.var()))
+    return np.array(out)
+
+
+def fit_memory(growth, mean_outflow: float, one_period_var: float, windows=WINDOWS) -> tuple[float, float]:
+    """(a, sigma) of a slow modulation of the outflow, X_i (1 + eta_i) with eta_i an AR(1)
+    process of step correlation a and standard deviation sigma, whose R(K) is
+    ``1 + c (f(K) - 1)``, f(K) = (1/K) sum_{s,t<K} a^|s-t| and c = (X sigma)^2 / var(one
+    period): least squares on the measured R(K)."""
+    from scipy.optimize import least_squares
+    k = np.asarray(windows, float)
+
+    def f(a):
+        return (1 + a) / (1 - a) - 2 * a * (1 - a**k) / (k * (1 - a) ** 2)
+
+    def residual(q):
+        a, c = 1 - math.exp(q[0]), 1 / (1 + math.exp(-q[1]))
+        return 1 + c * (f(a) - 1) - growth
+    q = least_squares(residual, [math.log(0.01), -3.0]).x
+    a, c = 1 - math.exp(q[0]), 1 / (1 + math.exp(-q[1]))
+    return a, math.sqrt(c * one_period_var) / mean_outflow
+
+
 def iterate(law, shares, n_grains: int, periods: int, *, realisations: int = REALISATIONS,
-            seed: int = 1) -> np.ndarray:
+            seed: int = 1, memory: tuple[float, float] | None = None) -> np.ndarray:
     """(realisations, periods + 1, 4) fillings of the 2 x 2 cell from uniform random starts:
-    each period compartment i sends X_i ~ B(n_i, law(n_i, side_i) / n_i) grains, split among
-    its two side neighbours and its diagonal one in ``shares`` (side, diagonal) of one
-    neighbour each, or (3, 2) such shares by the source's state (a multinomial draw)."""
+    each period compartment i sends X_i ~ B(n_i, law(n_i, side_i) (1 + eta_i) / n_i) grains,
+    split among its two side neighbours and its diagonal one in ``shares`` (side, diagonal)
+    of one neighbour each, or (3, 2) such shares by the source's state (a multinomial draw);
+    eta_i = 0, or with ``memory`` = (a, sigma) an AR(1) process of each compartment
+    (:func:`fit_memory`), from its stationary law."""
     rng = np.random.default_rng(seed)
     side_of = [[j for j in range(4) if j != i and kind(i, j) == 0] for i in range(4)]
     targets = [side_of[i] + [3 - i] for i in range(4)]
@@ -263,11 +302,13 @@ def iterate(law, shares, n_grains: int, periods: int, *, realisations: int = REA
     split = np.column_stack([shares[:, 0], shares[:, 0], shares[:, 1]])
     split /= split.sum(axis=1, keepdims=True)                       # (state, target)
     n = rng.multinomial(n_grains, [0.25] * 4, size=realisations)
+    a, sigma = memory if memory is not None else (0.0, 0.0)
+    eta = sigma * rng.standard_normal(n.shape)
     out = np.empty((realisations, periods + 1, 4), np.int32)
     out[:, 0] = n
     for t in range(periods):
         side = np.stack([n[:, side_of[i]].sum(axis=1) for i in range(4)], axis=1)
-        x = law(n.ravel().astype(float), side.ravel().astype(float)).reshape(n.shape)
+        x = law(n.ravel().astype(float), side.ravel().astype(float)).reshape(n.shape) * (1 + eta)
         p = np.divide(x, n, out=np.zeros_like(x), where=n > 0)
         leave = rng.binomial(n, np.clip(p, 0.0, 1.0))
         state = np.digitize(n / n_grains, [GROWING, TRAP])
@@ -277,8 +318,25 @@ def iterate(law, shares, n_grains: int, periods: int, *, realisations: int = REA
             for k, j in enumerate(targets[i]):
                 new[:, j] += moved[:, k]
         n = new
+        if sigma:
+            eta = a * eta + math.sqrt(1 - a * a) * sigma * rng.standard_normal(n.shape)
         out[:, t + 1] = n
     return out
+
+
+#: Periods at which the share of runs in three traps is read (means over the 50 before).
+THREE_AT = (250, 500, 750, 1000, 1200)
+
+
+def three_trap_share(fillings_list, at=THREE_AT) -> np.ndarray:
+    """The share of the (T+1, 4) fillings arrays in three traps over the 50 periods before
+    each period of ``at`` (within the arrays' length)."""
+    out = []
+    for t in at:
+        tt = min(t, len(fillings_list[0]) - 1)
+        out.append(np.mean([regime(np.asarray(f[max(tt - 50, 0):tt + 1], float).mean(axis=0) / np.sum(f[0]))
+                            == "three traps" for f in fillings_list]))
+    return np.array(out)
 
 
 def regime_counts(records) -> dict:
@@ -291,11 +349,10 @@ def regimes_text(counts: dict) -> str:
     return ", ".join(f"{r} {c / total:.2f}" for r, c in sorted(counts.items())) if total else "none"
 
 
-def variant_rows(found) -> list[Check]:
-    """Per variant at its N: the diagonal share of the two-trap finals (Wilson interval) and
-    the regimes of the finals."""
+def variant_rows(found, n: int) -> list[Check]:
+    """Per variant at N = ``n``: the diagonal share of the two-trap finals (Wilson interval)
+    and the regimes of the finals."""
     rows = []
-    n = max(nn for v, nn, *_ in found if v != BASE) if any(v != BASE for v, *_ in found) else None
     for v in VARIANTS:
         recs = [rec for vv, nn, _s, rec in found if vv == v and nn == n]
         if not recs:
@@ -353,15 +410,29 @@ def run(ctx: Context) -> list[Check]:
     by_state = moved.sum(axis=1) / np.maximum(offered.sum(axis=1), 1)       # (source state, kind)
     by_state = np.where(offered.sum(axis=1) > 0, by_state, overall)
     periods = len(found[0][2]["fillings"]) - 1
-    model, emptied = {}, {}
+    tables = {False: outflow_table(obs, False), True: outflow_table(obs, True)}
+    growth = memory_growth(obs, tables[True])
+    resid = obs["x"] - tables[True](obs["n"], obs["side"])
+    a, sigma = fit_memory(growth, float(obs["x"].mean()), float(resid.var()))
+    rows.append(Check("fig4_pairs", "memory: variance of the outflow's residuals summed over K periods, "
+                      "over K times one period's", "; ".join(f"K = {k}: {g:.2f}" for k, g in zip(WINDOWS, growth)),
+                      "1 at every K (the model's independent draws)",
+                      "residuals from the law of the own and side fillings", "INFO",
+                      note=f"fitted: a slow modulation of the outflow by {100 * sigma:.1f} % with a correlation "
+                      f"time of {1 / (1 - a):.0f} periods (AR(1), a = {a:.4f})"))
+    specs = {MODELS[0]: (False, overall, None), MODELS[1]: (True, overall, None),
+             MODELS[2]: (True, by_state, None), MODELS[3]: (True, by_state, (a, sigma))}
+    model, emptied, threes = {}, {}, {}
     for n in ns:
         md = [rec for nn, _s, rec in found if nn == n]
         md_k, md_total = pairs(md)
         md_lo, md_hi = wilson(md_k, md_total)
         emptied[("MD", n)] = emptied_stage([r["fillings"] for r in md])
         md_regimes = regime_counts(md)
-        for name, with_side, split in zip(MODELS, (False, True, True), (overall, overall, by_state)):
-            runs = iterate(outflow_table(obs, with_side), split, n, periods)
+        threes[("MD", n)] = three_trap_share([r["fillings"] for r in md])
+        for name, (with_side, split, mem) in specs.items():
+            runs = iterate(tables[with_side], split, n, periods, memory=mem)
+            threes[(name, n)] = three_trap_share(runs)
             k, total = model[(name, n)] = pairs([{"fillings": r} for r in runs])
             rows.append(Check("fig4_pairs", f"N = {n}: regimes of the finals, the model of the {name} "
                               "against MD", regimes_text(regime_counts([{"fillings": r} for r in runs])),
@@ -388,22 +459,27 @@ def run(ctx: Context) -> list[Check]:
                                   "the fuller keeps its trap", "means over the stage's periods", "INFO",
                                   note=f"+- {e['diagonal_of_emptied_err']:.0f}, {e['side_of_emptied_err']:.0f} "
                                   f"(spread of the runs); {e['periods']} periods of {e['runs']} runs"))
+    for n in ns:
+        rows.append(Check("fig4_pairs", f"N = {n}: share of the runs in three traps at periods "
+                          + ", ".join(str(t) for t in THREE_AT), "; ".join(
+                              f"{name}: " + ", ".join(f"{v:.2f}" for v in threes[(name, n)]) for name in MODELS),
+                          ", ".join(f"{v:.2f}" for v in threes[("MD", n)]), "MD's path", "INFO"))
     rows.append(Check("fig4_pairs", "correlation of successive outflows about their mean at the filling",
                       memory(obs), "0 (the model's binomial draws)", "one compartment, successive periods",
                       "INFO"))
-    rows += variant_rows(every)
+    vn = (QUICK if ctx.quick else FULL)["variant_n"]
+    rows += variant_rows(every, vn)
     ctx.save(plot(found, slopes, shares, model), "fig4_pairs")
-    ctx.save(plot_pairs(every, emptied), "fig4_pairs_variants")
+    ctx.save(plot_pairs(every, vn, emptied, threes), "fig4_pairs_variants")
     return rows
 
 
-def plot_pairs(every, emptied):
-    """The diagonal share with its interval per variant (MD), and the emptied stage: the mean
+def plot_pairs(every, n, emptied, threes):
+    """The diagonal share with its interval per variant (MD); the emptied stage: the mean
     filling of the emptied compartment's diagonal and side neighbours, MD against the models;
-    returns the Figure."""
+    the share of the runs in three traps over time; returns the Figure."""
     import matplotlib.pyplot as plt
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4), layout="constrained")
-    n = max(nn for v, nn, *_ in every if v != BASE) if any(v != BASE for v, *_ in every) else None
+    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(18, 4.6), layout="constrained")
     for x, v in enumerate(VARIANTS):
         k, total = pairs([rec for vv, nn, _s, rec in every if vv == v and nn == n])
         if total:
@@ -429,11 +505,20 @@ def plot_pairs(every, emptied):
             err = [d.get(key + "_err", math.nan) for d in e]
             bx.bar(x, y, width / 2, yerr=err, capsize=2, color=f"C{kd}", alpha=0.5 + 0.5 * (j == len(ns) - 1),
                    label=f"{label}, N = {nn}")
-    bx.set_xticks(range(len(names)), ["MD", *(f"model: {m}" for m in MODELS)], rotation=10,
-                  fontsize="x-small")
+    bx.set_xticks(range(len(names)), ["MD", *(f"model: {SHORT[m]}" for m in MODELS)], fontsize="x-small",
+                  rotation=12, ha="right")
     bx.set_ylabel("mean filling in the emptied stage [grains]")
     bx.set_title("one compartment emptied: which neighbour is fuller?", fontsize="small")
     bx.legend(fontsize="x-small")
+    for j, nn in enumerate(ns):
+        for m, name in enumerate(names):
+            cx.plot(THREE_AT, threes[(name, nn)], marker="o" if name == "MD" else "s", ms=4,
+                    color="k" if name == "MD" else f"C{m - 1}", ls="-" if j == len(ns) - 1 else ":",
+                    label=(name if name == "MD" else f"model: {SHORT[name]}") + f", N = {nn}")
+    cx.set_xlabel("period")
+    cx.set_ylabel("share of the runs in three traps")
+    cx.set_title("the path: three traps on the way to two", fontsize="small")
+    cx.legend(fontsize="xx-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
 
 
@@ -459,7 +544,7 @@ def plot(found, slopes, shares, model):
                 lo, hi = wilson(k, total)
                 ax.errorbar([n + 60 * (m + 1)], [k / total], [[k / total - lo], [hi - k / total]],
                             fmt="s", ms=4, capsize=3, color=f"C{m}",
-                            label=f"model: {name}" if first else None)
+                            label=f"model: {SHORT[name]}" if first else None)
     ax.axhline(1 / 3, color="0.5", ls=":", label="a random pair")
     ax.set_ylim(0, 1)
     ax.set_xlabel("N")
@@ -470,6 +555,9 @@ def plot(found, slopes, shares, model):
     ax.errorbar(x, [1e3 * b["side"][0] for b in slopes], [1e3 * b["side"][1] for b in slopes], fmt="o-",
                 ms=3, capsize=2, label="a grain from the diagonal to a side neighbour")
     ax.axhline(0, color="0.3", lw=0.8)
+    sharp = [1e3 * b["side"][0] for b in slopes if b["side"][1] < 2e-4]     # bins measured to 0.2e-3
+    if sharp:
+        ax.set_ylim(min(min(sharp) - 0.3, -0.1), max(max(sharp) + 0.3, 0.1))
     ax.set_xlabel("n_i (bins of 100)")
     ax.set_ylabel("dX_i / dn_side at fixed N [1e-3]")
     ax.set_title("does the outflow see the neighbours?", fontsize="small")

@@ -73,8 +73,16 @@ def contact_law(soft) -> dict:
     ``eps`` and ``eps_wall``, ``xgt`` and ``xgt_wall`` (k_t / gamma_n), ``mu``, ``dt`` [s]."""
     g = soft.grains
     pair, wall, kt = soft.pair_contact, soft.wall_contact, soft._kt[0][0]
+
+    def ratio(damping):   # LAMMPS' tangential damping is a multiple of the normal one
+        if damping > 0:
+            return kt / damping
+        if g.friction > 0:
+            raise ValueError("elastic contacts (eps = 1) with friction have no LAMMPS image: its "
+                             "tangential damping is a multiple of the normal one, which is 0")
+        return 0.0
     return {"kn": pair.stiffness, "eps": g.restitution, "eps_wall": g.effective_wall_restitution,
-            "xgt": kt / pair.damping, "xgt_wall": kt / wall.damping, "mu": g.friction, "dt": soft.time_step}
+            "xgt": ratio(pair.damping), "xgt_wall": ratio(wall.damping), "mu": g.friction, "dt": soft.time_step}
 
 
 def _model(law: dict, wall: bool) -> str:
@@ -83,31 +91,49 @@ def _model(law: dict, wall: bool) -> str:
             f"tangential linear_nohistory {xgt!r} {law['mu']!r}")
 
 
+def slab_commands(container, law: dict) -> list[str]:
+    """A region block and a granular wall on its outer surface (faces, edges and corners, at
+    the nearest point as ours) for each slab of ``container`` (a Container or a preset), in
+    the frame of its kernel array. LAMMPS has no walls of zero thickness: a slab needs one."""
+    from edmd import Container
+    slabs = (container if isinstance(container, Container) else container.container()).slabs
+    out = []
+    for k, s in enumerate(slabs):
+        if min(s.thickness) <= 0:
+            raise ValueError("LAMMPS holds slabs with a thickness only (partition_thickness > 0)")
+        if s.restitution is not None or s.friction is not None:
+            raise ValueError("the LAMMPS deck gives slabs the grains' wall material only")
+        (x0, y0, z0), (x1, y1, z1) = s.lo, s.hi
+        out += [f"region slab{k} block {x0!r} {x1!r} {y0!r} {y1!r} {z0!r} {z1!r} side out units box",
+                f"fix slab{k} all wall/gran/region granular {_model(law, True)} region slab{k}"]
+    return out
+
+
 def shaken_box_commands(box, law: dict, dt: float) -> list[str]:
-    """The LAMMPS deck of an :class:`edmd.ShakenBox` without partitions in its own frame
-    (SI units), before its atoms."""
+    """The LAMMPS deck of an :class:`edmd.ShakenBox` in its own frame (SI units), before its
+    atoms; partitions as slabs (:func:`slab_commands`)."""
     lx, ly = box.extent
     h, w = box.height, box.angular_frequency
     a = box.amplitude * w * w
     gx, gy, gz = box.gravity
-    if gx or gy or box.has_partitions:
-        raise ValueError("the LAMMPS deck holds a box without partitions under a field along z")
+    if gx or gy:
+        raise ValueError("the LAMMPS deck holds a box under a field along z")
     wall = _model(law, True)
     return [*_common_commands(law, dt, f"0 {lx!r} 0 {ly!r} 0 {h!r}", ordered=True),
             f"variable gz equal {gz!r}+{a!r}*sin({w!r}*time)", "fix field all gravity v_gz vector 0 0 1",
             f"fix sides_x all wall/gran granular {wall} xplane 0 {lx!r}",
             f"fix sides_y all wall/gran granular {wall} yplane 0 {ly!r}",
             f"fix floor all wall/gran granular {wall} zplane 0 NULL contacts",
-            f"fix lid all wall/gran granular {wall} zplane NULL {h!r}"]
+            f"fix lid all wall/gran granular {wall} zplane NULL {h!r}", *slab_commands(box, law)]
 
 
 def cell_commands(cell, law: dict, dt: float) -> list[str]:
-    """The LAMMPS deck of a :class:`edmd.SpaceGrainsCell` without partitions (SI units, z
-    from the pistons' mid-plane), before its atoms: the pistons are walls that wiggle, the
-    bottom one by +A sin(omega t), the top one by -A sin(omega t)."""
-    if cell.has_partitions or cell.piston_phase or any(cell.gravity) or math.isfinite(cell.drive_stop):
-        raise ValueError("the LAMMPS deck holds a cell without partitions, field or stop, its "
-                         "pistons in phase opposition")
+    """The LAMMPS deck of a :class:`edmd.SpaceGrainsCell` (SI units, z from the pistons'
+    mid-plane), before its atoms: the pistons are walls that wiggle, the bottom one by +A
+    sin(omega t), the top one by -A sin(omega t); partitions as slabs (:func:`slab_commands`)."""
+    if cell.piston_phase or any(cell.gravity) or math.isfinite(cell.drive_stop):
+        raise ValueError("the LAMMPS deck holds a cell without field or stop, its pistons in "
+                         "phase opposition")
     lx, ly = cell.extent
     half, reach, T = cell.piston_distance / 2, cell.z_range[1], cell.period
     wall = _model(law, True)
@@ -115,7 +141,8 @@ def cell_commands(cell, law: dict, dt: float) -> list[str]:
             f"fix sides_x all wall/gran granular {wall} xplane 0 {lx!r}",
             f"fix sides_y all wall/gran granular {wall} yplane 0 {ly!r}",
             f"fix bottom all wall/gran granular {wall} zplane {-half!r} NULL wiggle z {cell.amplitude!r} {T!r}",
-            f"fix top all wall/gran granular {wall} zplane NULL {half!r} wiggle z {-cell.amplitude!r} {T!r}"]
+            f"fix top all wall/gran granular {wall} zplane NULL {half!r} wiggle z {-cell.amplitude!r} {T!r}",
+            *slab_commands(cell, law)]
 
 
 def _common_commands(law: dict, dt: float, extent: str, ordered: bool = False) -> list[str]:

@@ -18,16 +18,17 @@ BOX = edmd.ShakenBox(width=25e-3, depth=25e-3, height=100e-3, amplitude=0.0, gra
                      partition_height=0.0, compartments=(1, 1))
 
 
-def _after(grains, pos, vel, steps, finer=1):
-    """Velocities after ``steps`` time steps of the soft engine and of LAMMPS from (pos, vel),
-    with the soft engine's contact law and its time step / ``finer``."""
-    dt = SoftEngine(BOX, grains, pos, vel, impact_speed=o.IMPACT_SPEED, threads=1).time_step / finer
-    soft = SoftEngine(BOX, grains, pos, vel, impact_speed=o.IMPACT_SPEED, threads=1, dt=dt)
+def _after(grains, pos, vel, steps, finer=1, container=BOX):
+    """Velocities after ``steps`` time steps of the soft engine and of LAMMPS from (pos, vel)
+    in ``container``, with the soft engine's contact law and its time step / ``finer``."""
+    dt = SoftEngine(container, grains, pos, vel, impact_speed=o.IMPACT_SPEED, threads=1).time_step / finer
+    soft = SoftEngine(container, grains, pos, vel, impact_speed=o.IMPACT_SPEED, threads=1, dt=dt)
     steps *= finer
     law = o.contact_law(soft)
+    deck = o.shaken_box_commands if isinstance(container, edmd.ShakenBox) else o.cell_commands
     lmp = o.lammps_class()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     try:
-        for c in o.shaken_box_commands(BOX, {**law, "radius": grains.radius}, law["dt"]):
+        for c in deck(container, {**law, "radius": grains.radius}, law["dt"]):
             lmp.command(c)
         n = grains.n_grains
         lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, pos.ravel().tolist(), vel.ravel().tolist())
@@ -67,6 +68,21 @@ def test_two_grains_head_on_restitute_alike():
         eps_ours, eps_theirs = (ours[1, 0] - ours[0, 0]) / 0.4, (theirs[1, 0] - theirs[0, 0]) / 0.4
         assert eps_theirs == pytest.approx(eps_ours, rel=rel)
         assert eps_ours == pytest.approx(0.7, rel=1e-3)
+
+
+@needs_lammps
+def test_a_grain_on_a_partitions_edge_reflects_alike():
+    """Elastic smooth grain onto the top edge of a 1 mm partition of the paper's cell (a region
+    block in LAMMPS): both codes reflect it along the line to the edge, to 1e-3."""
+    cell = edmd.SpaceGrainsCell(partition_thickness=1e-3)
+    g = edmd.Grains(n_grains=1, restitution=1.0)
+    d = np.array([-1.0, 0.0, -1.0]) / math.sqrt(2)             # towards the edge x = 15.5 mm, z = 15 mm
+    pos = (np.array([15.5e-3, 7e-3, 15e-3]) - d * (g.radius + 2e-5))[None]
+    ours, theirs, _ = _after(g, pos, 0.3 * d[None], 400, container=cell)
+    np.testing.assert_allclose(ours[0], -0.3 * d, atol=3e-4)
+    np.testing.assert_allclose(theirs[0], ours[0], atol=3e-4)
+    with pytest.raises(ValueError, match="thickness"):
+        o.slab_commands(edmd.SpaceGrainsCell(), {"kn": 1.0, "eps_wall": 0.9, "xgt_wall": 1.0, "mu": 0.0})
 
 
 def test_the_sampled_step_divides_a_sampling_interval():

@@ -4,6 +4,7 @@ numba's, grain-steps per second and seconds per drive period, and the event engi
     python benchmarks/bench_soft.py [--n 1000 4200] [--periods 0.2]
     python benchmarks/bench_soft.py --loaded [--n 4200]   # the default against 1 and all threads,
                                                           # idle and beside a busy process
+    python benchmarks/bench_soft.py --layout [--n 4200 20000]  # grains in cell order or not
 
 The soft-sphere reference runs ``--periods`` periods (one and all threads, alternating twice,
 the better of each kept: the host's speed drifts), the event-driven engine fifty times as
@@ -15,6 +16,7 @@ import multiprocessing
 import time
 
 import numba
+import numpy as np
 
 import edmd
 
@@ -68,13 +70,50 @@ def print_loaded(sizes, n_periods, rounds=2):
                   flush=True)
 
 
+def print_layout(sizes, steps=20000, rounds=2):
+    """Wall microseconds per grain-step of the soft engine (1 and all threads) from our
+    uniform start with its grains in random order (as a run has them) and sorted along the
+    cell grid (the order a cell-ordered layout would keep at every rebuild), over ``steps``
+    steps after a tenth as many untimed, best of ``rounds``: what the layout could give."""
+    from edmd.engines import cells
+    from edmd.engines.soft.engine import SKIN, SoftEngine
+    most = numba.config.NUMBA_NUM_THREADS
+    cell = edmd.SpaceGrainsCell(partition_height=0.0, compartments=(1, 1))
+    print(f"soft engine, the paper's cell without partitions, us per grain-step ({steps} steps, best of {rounds})")
+    print(f"{'N':>6} {'threads':>7} {'random order':>13} {'cell order':>11} {'gain':>6}")
+    for n in sizes:
+        sim = edmd.Simulation(cell, edmd.Grains.paper(n), seed=1)
+        pos, vel = sim.positions, sim.velocities
+        origin, ncell, size = cells.grid(cell.kernel_array(), 2 * (1 + SKIN / 2) * sim.grains.radius)
+        c = np.floor((pos - origin) / size).astype(int)
+        order = np.lexsort((c[:, 0], c[:, 1], c[:, 2]))
+        for threads in (1, most):
+            best = {}
+            for _ in range(rounds):
+                for name, idx in (("random", np.arange(n)), ("cell", order)):
+                    soft = SoftEngine(cell, sim.grains, pos[idx], vel[idx], threads=threads)
+                    dt = soft.time_step
+                    soft.advance(steps // 10 * dt)
+                    t0 = time.perf_counter()
+                    soft.advance(soft.time + steps * dt)
+                    cost = (time.perf_counter() - t0) / (n * steps)
+                    best[name] = min(best.get(name, cost), cost)
+            print(f"{n:>6} {threads:>7} {1e6 * best['random']:>13.4f} {1e6 * best['cell']:>11.4f} "
+                  f"{best['random'] / best['cell']:>5.2f}x", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--periods", type=float, default=0.2, help="periods of the soft engine")
     ap.add_argument("--n", type=int, nargs="+", default=[1000, 4200])
     ap.add_argument("--loaded", action="store_true",
                     help="the default threads against 1 and all, idle and beside a busy process")
+    ap.add_argument("--layout", action="store_true",
+                    help="grains in random order against sorted along the cell grid")
     args = ap.parse_args()
+    if args.layout:
+        print_layout(args.n)
+        return
     if args.loaded:
         print_loaded([n for n in args.n if n >= 3000] or [4200], args.periods / 4)
         return

@@ -86,7 +86,7 @@ def piston_acceleration_inward(t, side, geom):
     return -lay.amplitude(geom) * w * w * math.sin(_drive_phase(t, side, geom))
 
 
-@jit_inline
+@jit
 def wall_material(kind, code, geom, restitution, friction):
     """Restitution and friction of a grain's collision with surface (kind, code): a slab's
     own material where it has one, else the grain's wall ``restitution`` and ``friction``."""

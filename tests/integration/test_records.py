@@ -95,9 +95,11 @@ def test_run_specs_name_files_by_identity():
     a, b = _cell(), _cell()
     assert a == b and a.key == b.key and a.identity() == b.identity()
     assert RunSpec(a.kind, a.parameters, a.seed, a.n_periods, stage=5) == a        # stage is not identity
-    uniform = rs.spec("cell", {"n_grains": 10, "width": 0.03}, 1, 5)
-    full = rs.spec("cell", {"n_grains": 10, "width": 0.03, "fillings": (10, 0)}, 1, 5)
-    assert uniform.name == full.name and uniform.key != full.key                  # a label, not a key
+    narrow = rs.spec("cell", {"n_grains": 10, "width": 0.03}, 1, 5)
+    wide = rs.spec("cell", {"n_grains": 10, "width": 0.04}, 1, 5)
+    assert narrow.name == wide.name and narrow.key != wide.key                    # a label, not a key
+    started = rs.spec("cell", {"n_grains": 10, "width": 0.03, "fillings": (10, 0)}, 1, 5)
+    assert "start=10-0" in started.name and started.key != narrow.key
     with pytest.raises(ValueError, match="kind"):
         RunSpec("movie", a.parameters, 1, 5)
     with pytest.raises(ValueError, match="n_periods"):

@@ -181,9 +181,11 @@ class GasSampler:
         self.out["floor"][period] += count / n
 
 
-def run_ours(sim, engine: str, warmup: int, n_periods: int, sampler: GasSampler) -> None:
+def run_ours(sim, engine: str, warmup: int, n_periods: int, sampler: GasSampler, merge: float = 0.0) -> None:
     """Our engine ``engine`` (``sim``'s, the event engine logging its events) through
-    ``warmup`` periods and ``n_periods`` sampled ones."""
+    ``warmup`` periods and ``n_periods`` sampled ones. The event engine's floor hits are also
+    counted with those less than ``merge`` [s] after the grain's previous one left out
+    (``floor_merged``: what a soft contact of that duration makes one contact of)."""
     from edmd.physics import EV_PISTON
 
     from ._records import piston_contacts
@@ -202,8 +204,11 @@ def run_ours(sim, engine: str, warmup: int, n_periods: int, sampler: GasSampler)
         if len(log) >= sim.engine.event_log.shape[0]:
             raise RuntimeError("the event log is too short for the floor contacts")
         floor, tc = log[(log[:, 1] == EV_PISTON) & (log[:, 3] == 0)], sim.engine.metadata()["event.tc"]
+        sampler.out["floor_merged"] = np.zeros(n_periods)
         for p in range(n_periods):
-            sampler.contacts(p, piston_contacts(floor, (warmup + p) * T, (warmup + p + 1) * T, tc), n)
+            t0, t1 = (warmup + p) * T, (warmup + p + 1) * T
+            sampler.contacts(p, piston_contacts(floor, t0, t1, tc), n)
+            sampler.out["floor_merged"][p] = piston_contacts(floor, t0, t1, max(merge, tc)) / n
 
 
 def sampled_step(period: float, dt: float) -> tuple[float, int]:
@@ -275,6 +280,6 @@ def shaken_gas_run(run, path: Path) -> None:
         sim = start if engine == "event" else edmd.Simulation(
             container, grains, seed=run.seed, engine="soft",
             engine_options={"impact_speed": IMPACT_SPEED, "dt": law["dt"], "threads": 1})
-        run_ours(sim, engine, warmup, periods, sampler)
+        run_ours(sim, engine, warmup, periods, sampler, merge=soft.wall_contact.contact_duration)
     write_checked(path, run.identity(), sampler.out, {"cpu_s": time.process_time() - c0, "dt": law["dt"]},
                   layout=run.layout())

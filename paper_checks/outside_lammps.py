@@ -69,7 +69,7 @@ def blocks(records) -> dict:
     """Per observable, the values of every block of BLOCK periods (a quarter of a short run) of
     the records: ``height``, ``ke`` (mean over the phases), ``floor``, ``profile`` (the share of
     the heights in each bin), and ``ke_phase`` (the mean over all periods at each phase)."""
-    out = {k: [] for k in ("height", "ke", "floor", "profile")}
+    out = {k: [] for k in ("height", "ke", "floor", "floor_merged", "profile")}
     for rec in records:
         p = len(rec["height"])
         size = max(1, min(BLOCK, p // 4))
@@ -78,6 +78,8 @@ def blocks(records) -> dict:
             out["height"].append(rec["height"][sl].mean())
             out["ke"].append(rec["ke"][sl].mean())
             out["floor"].append(rec["floor"][sl].mean())
+            if "floor_merged" in rec:
+                out["floor_merged"].append(rec["floor_merged"][sl].mean())
             prof = rec["profile"][sl].sum(axis=0).astype(float)
             out["profile"].append(prof / max(prof.sum(), 1))
     res = {k: np.array(v) for k, v in out.items()}
@@ -128,6 +130,15 @@ def run(ctx: Context) -> list[Check]:
                                   verdict(abs(z) < Z_MAX) if math.isfinite(z) else "INFO",
                                   note=f"z = {z:+.2f}; {100 * (a / b - 1):+.2f} %; +- {ea * factor:.2g} "
                                   f"and {eb * factor:.2g} ({len(ours[key])} and {len(ref[key])} blocks)"))
+            if len(ours["floor_merged"]):
+                (a, ea), (b, eb) = mean_err(ours["floor_merged"]), mean_err(ref["floor"])
+                z = (a - b) / math.hypot(ea, eb) if ea > 0 and eb > 0 else math.nan
+                rows.append(Check("outside_lammps", f"Gamma = {gamma:g}: floor contacts per grain and period, "
+                                  f"our {e} engine's hits less than a soft wall contact apart as one, against "
+                                  "LAMMPS", round(a, 4), round(b, 4), f"|z| < {Z_MAX}",
+                                  verdict(abs(z) < Z_MAX) if math.isfinite(z) else "INFO",
+                                  note=f"z = {z:+.2f}; {100 * (a / b - 1):+.2f} %: a hard grain hit again "
+                                  "within the soft contact's duration is one soft contact"))
             chi2, bins = profile_chi2(ours["profile"], ref["profile"])
             rows.append(Check("outside_lammps", f"Gamma = {gamma:g}: height profile, our {e} engine against "
                               "LAMMPS (chi2 per bin)", round(chi2, 3), 1.0, f"< {CHI2_MAX}",

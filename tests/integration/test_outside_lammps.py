@@ -112,5 +112,5 @@ def test_the_blocks_and_the_profile_statistic():
 def test_quick_check(tmp_path):
     rows = ol.run(Context(out=tmp_path, quick=True, jobs=1))
     assert rows[0].passed and rows[0].ours == 3
-    assert sum("against LAMMPS" in r.quantity for r in rows) == 2 * (len(ol.SCALARS) + 1)
+    assert sum("against LAMMPS" in r.quantity for r in rows) == 2 * (len(ol.SCALARS) + 1) + 1   # + merged hits
     assert (tmp_path / "outside_lammps.png").stat().st_size > 0

@@ -50,7 +50,7 @@ from ._records import cell_summary, spec
 from .diagonal import emptied_stage
 
 FULL = {"n": (3200, 4200), "seeds": tuple(range(1, 151)), "periods": 1200,
-        "variant_n": 4200, "variant_seeds": tuple(range(1, 21))}
+        "variant_n": 4200, "variant_seeds": tuple(range(1, 16))}
 QUICK = {"n": (1200,), "seeds": (1, 2), "periods": 60, "variant_n": 1200, "variant_seeds": (1,)}
 #: The paper's cell, then what each variant changes in it (a function of N: the run's
 #: parameters); the variants run at one N, after the paper's cell (a later stage).

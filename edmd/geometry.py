@@ -1,5 +1,6 @@
 """The containers, built from parts: a box with side walls, two z faces (pistons in phase
-opposition, or a floor and a lid at rest), solid slabs (partitions of any thickness), the
+opposition or with a lag, or a floor and a lid at rest), solid slabs (partitions of any
+thickness and material), the
 field (gravity, the shaking of a box moving as a whole) and named compartments. The SpaceGrains
 cell and a box shaken under gravity are presets that build a :class:`Container`; a periodic box
 is the validation container.
@@ -152,9 +153,9 @@ class Container:
     """A container built from parts: the box's side walls, its z faces, slabs and the field.
 
     x runs from 0 to ``size[0]``, y from 0 to ``size[1]``. The z faces are the floor (z = 0)
-    and the lid (z = ``size[2]``) at rest, or, with ``pistons``, two pistons in phase
-    opposition and z is measured from their mid-plane (the box then spans ``|z| <= size[2]/2``,
-    which must hold the pistons' travel).
+    and the lid (z = ``size[2]``) at rest, or, with ``pistons``, two pistons (in phase
+    opposition, or the top one lagging: :class:`Pistons`) and z is measured from their
+    mid-plane (the box then spans ``|z| <= size[2]/2``, which must hold the pistons' travel).
 
     Parameters
     ----------

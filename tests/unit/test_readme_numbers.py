@@ -30,6 +30,7 @@ LINES = {
     "a binary mixture in one compartment": r"mixture_segregation \| segregation index, the largest",
     "a binary mixture in the paper's cell": r"mixture_cell \| fractions where",
     "a granular clock": r"ground_clock \| (f = 3[05] Hz: period|Hopf point of the measured)",
+    "Fig. 4's pairs": r"fig4_pairs \| (N = [34]200: diagonal pairs among the two-trap finals|memory)",
     "an outside code": r"outside_lammps \| Gamma = [48]: (mean height|kinetic energy|floor contacts)",
 }
 

@@ -258,13 +258,13 @@ def outflow_table(obs, with_side: bool):
 def memory_growth(obs, law, windows=WINDOWS) -> np.ndarray:
     """R(K): the variance of a compartment's outflow residuals (X_i - law(n_i, side_i))
     summed over K successive periods, over K times that of one period, for each K of
-    ``windows`` (1 for memoryless draws at every K)."""
+    ``windows`` (1 for memoryless draws at every K; nan where no series is K long)."""
     resid = obs["x"] - law(obs["n"], obs["side"])
     series = [resid[obs["series"] == s] for s in np.unique(obs["series"])]
     out = []
     for k in windows:
-        sums = np.concatenate([r[:len(r) // k * k].reshape(-1, k).sum(axis=1) for r in series if len(r) >= k])
-        out.append(sums.var() / (k * resid.var()))
+        sums = [r[:len(r) // k * k].reshape(-1, k).sum(axis=1) for r in series if len(r) >= k]
+        out.append(np.concatenate(sums).var() / (k * resid.var()) if sums else math.nan)
     return np.array(out)
 
 
@@ -272,9 +272,14 @@ def fit_memory(growth, mean_outflow: float, one_period_var: float, windows=WINDO
     """(a, sigma) of a slow modulation of the outflow, X_i (1 + eta_i) with eta_i an AR(1)
     process of step correlation a and standard deviation sigma, whose R(K) is
     ``1 + c (f(K) - 1)``, f(K) = (1/K) sum_{s,t<K} a^|s-t| and c = (X sigma)^2 / var(one
-    period): least squares on the measured R(K)."""
+    period): least squares on the measured R(K) (its finite values; no memory, (0, 0), from
+    fewer than three)."""
     from scipy.optimize import least_squares
-    k = np.asarray(windows, float)
+    growth = np.asarray(growth, float)
+    ok = np.isfinite(growth)
+    if ok.sum() < 3:
+        return 0.0, 0.0
+    k, growth = np.asarray(windows, float)[ok], growth[ok]
 
     def f(a):
         return (1 + a) / (1 - a) - 2 * a * (1 - a**k) / (k * (1 - a) ** 2)

@@ -47,6 +47,8 @@ import numba
 import numpy as np
 
 from ... import layout as lay
+from ... import physics as ph
+from ... import surfaces as sf
 from ...params import INERTIA_FACTOR, ParameterError, SoftContact, mixture_of
 from .. import cells
 from ..base import Engine
@@ -284,12 +286,13 @@ class SoftEngine(Engine):
             raise ParameterError(f"skin={skin!r} must be >= 0 [m]")
         mu = mix.pair_table("friction")
         n_slabs = lay.n_slabs(self.geom)
-        materials = [(lay.slab_restitution(self.geom, i), lay.slab_friction(self.geom, i))
-                     for i in range(n_slabs)]
+        # each slab's (restitution, friction) against each species: the one rule of the engines
+        materials = [[sf.wall_material(ph.EV_WALL, sf.SLAB_CODE + i, self.geom, g.effective_wall_restitution,
+                                       g.friction) for g in mix.species] for i in range(n_slabs)]
         p = np.zeros(k.S_HEAD + ns * k.SW_SIZE + ns * ns * k.SPP_SIZE + n_slabs * ns * k.SSL_SIZE)
         p[k.S_KN], p[k.S_SKIN], p[k.S_RADIUS] = self.pair_contact.stiffness, skin, r_max
         p[k.S_ROT] = float(mu.max() > 0 or any(g.friction > 0 for g in mix.species)
-                           or any(f > 0 for _e, f in materials))
+                           or any(f > 0 for row in materials for _e, f in row))
         p[k.S_SPECIES] = ns
         for a, g in enumerate(mix.species):
             r = k.wall_row(p, a)
@@ -299,10 +302,11 @@ class SoftEngine(Engine):
                 r = k.pair_row(p, a, b)
                 p[r + k.SPP_GAMMA], p[r + k.SPP_MU] = self.pair_contacts[a][b].damping, mu[a, b]
                 p[r + k.SPP_KT] = self._kt[a][b]
-            for i, (eps, friction) in enumerate(materials):    # a slab's own material, or the walls'
+            for i, row in enumerate(materials):
+                eps, friction = row[a]
                 r = k.slab_row(p, i, a)
-                own = mix.soft_contact(a, None, v, restitution=eps) if eps >= 0 else self.wall_contacts[a]
-                p[r + k.SSL_GAMMA], p[r + k.SSL_MU] = own.damping, friction if friction >= 0 else g.friction
+                p[r + k.SSL_GAMMA] = mix.soft_contact(a, None, v, restitution=eps).damping
+                p[r + k.SSL_MU] = friction
         self.params = p
         radius, mass = mix.per_grain("radius"), mix.per_grain("mass")
         self.props = k.GrainProps(radius, mass, INERTIA_FACTOR * mass * radius**2,

@@ -129,20 +129,28 @@ def shaken_box_commands(box, law: dict, dt: float) -> list[str]:
 
 def cell_commands(cell, law: dict, dt: float) -> list[str]:
     """The LAMMPS deck of a :class:`edmd.SpaceGrainsCell` (SI units, z from the pistons'
-    mid-plane), before its atoms: the pistons are walls that wiggle, the bottom one by +A
-    sin(omega t), the top one by -A sin(omega t); partitions as slabs (:func:`slab_commands`)."""
+    mid-plane), before its atoms: the pistons are walls that wiggle, the bottom one at
+    -L/2 + A sin(omega t), the top one at L/2 - A sin(omega t) from the atoms' creation;
+    partitions as slabs (:func:`slab_commands`). LAMMPS' ``wiggle`` moves a wall from its
+    definition as lo + A (1 - cos(omega t)): the deck defines the pistons at -(L/2 + A) and
+    L/2 + A and runs a quarter period before the atoms exist (``dt`` must divide it), which
+    turns the cosine into our sine."""
     if cell.piston_phase or any(cell.gravity) or math.isfinite(cell.drive_stop):
         raise ValueError("the LAMMPS deck holds a cell without field or stop, its pistons in "
                          "phase opposition")
     lx, ly = cell.extent
-    half, reach, T = cell.piston_distance / 2, cell.z_range[1], cell.period
+    A, T = cell.amplitude, cell.period
+    end, reach = cell.piston_distance / 2 + A, cell.z_range[1]
+    quarter = T / 4 / dt
+    if abs(quarter - round(quarter)) > 1e-6:
+        raise ValueError(f"dt = {dt!r} s must divide a quarter period ({T / 4!r} s)")
     wall = _model(law, True)
     return [*_common_commands(law, dt, f"0 {lx!r} 0 {ly!r} {-reach!r} {reach!r}"),
             f"fix sides_x all wall/gran granular {wall} xplane 0 {lx!r}",
             f"fix sides_y all wall/gran granular {wall} yplane 0 {ly!r}",
-            f"fix bottom all wall/gran granular {wall} zplane {-half!r} NULL wiggle z {cell.amplitude!r} {T!r}",
-            f"fix top all wall/gran granular {wall} zplane NULL {half!r} wiggle z {-cell.amplitude!r} {T!r}",
-            *slab_commands(cell, law)]
+            f"fix bottom all wall/gran granular {wall} zplane {-end!r} NULL wiggle z {A!r} {T!r}",
+            f"fix top all wall/gran granular {wall} zplane NULL {end!r} wiggle z {-A!r} {T!r}",
+            *slab_commands(cell, law), f"run {round(quarter)} post no"]
 
 
 def _common_commands(law: dict, dt: float, extent: str, ordered: bool = False) -> list[str]:
@@ -218,22 +226,81 @@ def sampled_step(period: float, dt: float) -> tuple[float, int]:
     return period / PHASES / per_sample, per_sample
 
 
+def open_lammps(container, grains, law: dict, dt: float, positions, velocities):
+    """A LAMMPS instance (one rank, no log) holding the deck of ``container`` (a ShakenBox
+    or a SpaceGrainsCell) with the contact ``law`` and step ``dt`` [s], and the grains
+    ``grains`` at ``positions``, ``velocities`` [SI], set up (``run 0``); the caller closes it."""
+    from edmd import ShakenBox
+    deck = shaken_box_commands if isinstance(container, ShakenBox) else cell_commands
+    lmp = lammps_class()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    try:
+        for c in deck(container, {**law, "radius": grains.radius}, dt):
+            lmp.command(c)
+        n = grains.n_grains
+        lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, np.ravel(positions).tolist(),
+                         np.ravel(velocities).tolist())
+        lmp.command(f"set type 1 diameter {2 * grains.radius!r}")
+        lmp.command(f"set type 1 density {grains.density!r}")
+        lmp.command("run 0")
+    except Exception:
+        lmp.close()
+        raise
+    return lmp
+
+
+class LammpsRun:
+    """LAMMPS from ``sim``'s state, seen as a :class:`edmd.Simulation` is by the samplers:
+    ``container``, ``grains``, ``time``, ``positions``, ``velocities`` and
+    ``angular_velocities`` (in the grains' order), and ``engine.advance(t)`` (``t`` [s] a
+    whole number of steps ``law["dt"]``). Close it (or use it as a context manager)."""
+
+    def __init__(self, sim, law: dict):
+        self.container, self.grains, self.dt = sim.container, sim.grains, law["dt"]
+        self.lmp = open_lammps(sim.container, sim.grains, law, self.dt, sim.positions, sim.velocities)
+        self.steps = 0
+
+    @property
+    def engine(self):            # the view's engine is the run itself
+        return self
+
+    @property
+    def time(self) -> float:
+        return self.steps * self.dt
+
+    def advance(self, t: float) -> None:
+        if abs(t / self.dt - round(t / self.dt)) > 1e-6:
+            raise ValueError(f"t = {t!r} s is not a whole number of LAMMPS steps of {self.dt!r} s")
+        steps = round(t / self.dt) - self.steps
+        if steps > 0:
+            self.lmp.command(f"run {steps} pre no post no")
+            self.steps += steps
+
+    def _atoms(self, name: str) -> np.ndarray:
+        n = self.grains.n_grains
+        order = np.argsort(self.lmp.numpy.extract_atom("id")[:n])   # LAMMPS sorts its atoms
+        return self.lmp.numpy.extract_atom(name)[:n][order].copy()
+
+    positions = property(lambda self: self._atoms("x"))
+    velocities = property(lambda self: self._atoms("v"))
+    angular_velocities = property(lambda self: self._atoms("omega"))
+
+    def close(self) -> None:
+        self.lmp.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
 def run_lammps(sim, warmup: int, n_periods: int, sampler: GasSampler, law: dict) -> None:
     """LAMMPS from ``sim``'s initial state through ``warmup`` periods and ``n_periods``
     sampled ones of ``sim``'s shaken box, with the contact ``law`` (``dt`` a sampled step)."""
-    lammps = lammps_class()
     T, n = sim.container.period, sim.grains.n_grains
     dt, per_sample = sampled_step(T, law["dt"])
-    lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    lmp = open_lammps(sim.container, sim.grains, law, dt, sim.positions, sim.velocities)
     try:
-        for c in shaken_box_commands(sim.container, {**law, "radius": sim.grains.radius}, dt):
-            lmp.command(c)
-        lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, sim.positions.ravel().tolist(),
-                         sim.velocities.ravel().tolist())
-        g = sim.grains
-        lmp.command(f"set type 1 diameter {2 * g.radius!r}")
-        lmp.command(f"set type 1 density {g.density!r}")
-        lmp.command("run 0")
         lmp.command(f"run {warmup * PHASES * per_sample} pre no post no")
         touching = np.zeros(n, bool)
         for p in range(n_periods):
@@ -252,34 +319,107 @@ def run_lammps(sim, warmup: int, n_periods: int, sampler: GasSampler, law: dict)
         lmp.close()
 
 
-def shaken_gas_run(run, path: Path) -> None:
-    """The record of a ``shaken_gas`` run (its parameters those of a ShakenBox and Grains,
-    ``engine`` and ``warmup``, the periods left out): engine ``event``, ``soft`` or ``lammps``, all from
-    the same initial state of the seed; the soft engine and LAMMPS with the contact law of
-    the soft engine at IMPACT_SPEED and its time step made a sampled one."""
+def _codes(run, log: bool = False):
+    """What a run of every code shares: (engine name, warm-up periods, sampled periods, the
+    event engine's Simulation from the seed's initial state (its events logged if ``log``), a
+    function making our soft engine's Simulation from that state, the LAMMPS contact law).
+    The soft engine and LAMMPS take the soft engine's contact law (at IMPACT_SPEED in a
+    shaken box, at the container's default in a cell) and its time step made a sampled one."""
     import edmd
     from edmd.engines.soft.engine import SoftEngine
-    from edmd.params import INERTIA_FACTOR
     from edmd.simulation import split_parameters
-
-    from ._records import write_checked
     params = dict(run.params)
     engine, warmup = params.pop("engine", "event"), params.pop("warmup")
-    container, grains, _e, _o, _f = split_parameters(params)
-    periods = run.n_periods - warmup
-    start = edmd.Simulation(container, grains, seed=run.seed,
-                            engine_options={"log_size": 40 * grains.n_grains * run.n_periods})
-    soft = SoftEngine(container, grains, start.positions, start.velocities, impact_speed=IMPACT_SPEED,
-                      threads=1)
+    container, grains, _e, _o, fillings = split_parameters(params)
+    options = {"log_size": 40 * grains.n_grains * run.n_periods} if log else None
+    start = edmd.Simulation(container, grains, seed=run.seed, fillings=fillings, engine_options=options)
+    impact = IMPACT_SPEED if isinstance(container, edmd.ShakenBox) else None
+    soft = SoftEngine(container, grains, start.positions, start.velocities, impact_speed=impact, threads=1)
     law = {**contact_law(soft), "dt": sampled_step(container.period, soft.time_step)[0]}
+
+    def ours_soft():
+        return edmd.Simulation(container, grains, engine="soft", positions=start.positions,
+                               velocities=start.velocities,
+                               engine_options={"impact_speed": impact, "dt": law["dt"], "threads": 1})
+    return engine, warmup, run.n_periods - warmup, start, ours_soft, law, soft
+
+
+def shaken_gas_run(run, path: Path) -> None:
+    """The record of a ``shaken_gas`` run (its parameters those of a ShakenBox and Grains,
+    ``engine`` and ``warmup``, the periods left out): engine ``event``, ``soft`` or ``lammps``,
+    all from the same initial state of the seed (:func:`_codes`)."""
+    from edmd.params import INERTIA_FACTOR
+
+    from ._records import write_checked
+    engine, warmup, periods, start, ours_soft, law, soft = _codes(run, log=True)
+    grains = start.grains
     sampler = GasSampler(periods, INERTIA_FACTOR * grains.mass * grains.radius**2, grains.mass)
     c0 = time.process_time()
     if engine == "lammps":
         run_lammps(start, warmup, periods, sampler, law)
     else:
-        sim = start if engine == "event" else edmd.Simulation(
-            container, grains, seed=run.seed, engine="soft",
-            engine_options={"impact_speed": IMPACT_SPEED, "dt": law["dt"], "threads": 1})
+        sim = start if engine == "event" else ours_soft()
         run_ours(sim, engine, warmup, periods, sampler, merge=soft.wall_contact.contact_duration)
     write_checked(path, run.identity(), sampler.out, {"cpu_s": time.process_time() - c0, "dt": law["dt"]},
+                  layout=run.layout())
+
+
+def abs_z_bins(cell) -> np.ndarray:
+    """Bins of |z| [m] of 1 mm from the mid-plane of ``cell`` to its pistons' farthest reach."""
+    return np.arange(0.0, cell.z_range[1] + 0.5e-3, 1e-3)
+
+
+def sample_cell(sim, warmup: int, n_periods: int) -> dict:
+    """What every code records of a cell or box run ``sim`` (a Simulation or a
+    :class:`LammpsRun`) after ``warmup`` periods, for ``n_periods`` periods: at the four
+    phases of :data:`paper_checks._records.PHASES` (index order) ``ke`` (P, 4), the mean
+    kinetic energy of a grain [J] (translation and rotation); in a SpaceGrainsCell also ``D``
+    (P, 4), the KS statistic of the reduced heights, and ``zprof`` (P, 4, bins) counts of |z|
+    in :func:`abs_z_bins`; and at the periods' ends ``fillings`` (P + 1, K) and
+    ``transitions`` (P, K, K) of the compartments, as a run file has them."""
+    from edmd import SpaceGrainsCell
+    from edmd.files.record import transition_counts
+    from edmd.params import INERTIA_FACTOR
+
+    from ._records import PHASES as Q
+    from ._records import heights, ks_statistic, phase_samples
+    c, g = sim.container, sim.grains
+    K, cell = c.n_compartments, isinstance(c, SpaceGrainsCell)
+    inertia = INERTIA_FACTOR * g.mass * g.radius**2
+    out = {"ke": np.zeros((n_periods, len(Q))), "fillings": np.zeros((n_periods + 1, K), np.int16),
+           "transitions": np.zeros((n_periods, K, K), np.int16)}
+    if cell:
+        bins = abs_z_bins(c)
+        out.update(D=np.zeros((n_periods, len(Q))), zprof=np.zeros((n_periods, len(Q), len(bins) - 1), np.int16))
+    sim.engine.advance(warmup * c.period)
+    comp = c.compartment_of(sim.positions)
+    out["fillings"][0] = np.bincount(comp, minlength=K)
+    for k, q in phase_samples(sim, range(warmup, warmup + n_periods)):
+        p, pos, v, w = k - warmup, sim.positions, sim.velocities, sim.angular_velocities
+        out["ke"][p, q] = (0.5 * g.mass * np.mean(np.sum(v * v, axis=1))
+                           + 0.5 * inertia * np.mean(np.sum(w * w, axis=1)))
+        if cell:
+            out["D"][p, q] = ks_statistic(heights(sim))
+            out["zprof"][p, q] = np.histogram(np.abs(pos[:, 2]), bins)[0]
+        if q == 0:                                    # the period's end
+            new = c.compartment_of(pos)
+            out["fillings"][p + 1] = np.bincount(new, minlength=K)
+            out["transitions"][p] = transition_counts(comp, new, K)
+            comp = new
+    return out
+
+
+def cell_sample_run(run, path: Path) -> None:
+    """The record of a ``cell_sample`` run (parameters of a cell or shaken box and Grains,
+    ``fillings`` optional, ``engine`` and ``warmup``): :func:`sample_cell` of the event
+    engine, the soft engine or LAMMPS, all from the seed's initial state (:func:`_codes`)."""
+    from ._records import write_checked
+    engine, warmup, periods, start, ours_soft, law, _soft = _codes(run)
+    c0 = time.process_time()
+    if engine == "lammps":
+        with LammpsRun(start, law) as lmp:
+            out = sample_cell(lmp, warmup, periods)
+    else:
+        out = sample_cell(start if engine == "event" else ours_soft(), warmup, periods)
+    write_checked(path, run.identity(), out, {"cpu_s": time.process_time() - c0, "dt": law["dt"]},
                   layout=run.layout())

@@ -534,8 +534,14 @@ def _shaken_gas_run(run: RunSpec, path: Path) -> None:
     shaken_gas_run(run, path)
 
 
+def _cell_sample_run(run: RunSpec, path: Path) -> None:
+    from ._outside import cell_sample_run
+    cell_sample_run(run, path)
+
+
 _WORKERS = {"cell": _cell_run, "mixture_cell": _cell_run, "gas": _gas_run, "mixture_gas": _mixture_gas_run,
-            "onset": _onset_run, "shaken_gas": _shaken_gas_run}
+            "onset": _onset_run, "shaken_gas": _shaken_gas_run,
+            "cell_sample": _cell_sample_run}
 
 
 def _work(run: RunSpec, path: str) -> tuple[str, float]:

@@ -20,22 +20,17 @@ BOX = edmd.ShakenBox(width=25e-3, depth=25e-3, height=100e-3, amplitude=0.0, gra
 
 def _after(grains, pos, vel, steps, finer=1, container=BOX):
     """Velocities after ``steps`` time steps of the soft engine and of LAMMPS from (pos, vel)
-    in ``container``, with the soft engine's contact law and its time step / ``finer``."""
+    in ``container``, with the soft engine's contact law and its time step / ``finer`` (made
+    a sampled one)."""
     dt = SoftEngine(container, grains, pos, vel, impact_speed=o.IMPACT_SPEED, threads=1).time_step / finer
+    dt = o.sampled_step(container.period if container.amplitude else 0.025, dt)[0]
     soft = SoftEngine(container, grains, pos, vel, impact_speed=o.IMPACT_SPEED, threads=1, dt=dt)
     steps *= finer
     law = o.contact_law(soft)
-    deck = o.shaken_box_commands if isinstance(container, edmd.ShakenBox) else o.cell_commands
-    lmp = o.lammps_class()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    lmp = o.open_lammps(container, grains, law, dt, pos, vel)
     try:
-        for c in deck(container, {**law, "radius": grains.radius}, law["dt"]):
-            lmp.command(c)
-        n = grains.n_grains
-        lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, pos.ravel().tolist(), vel.ravel().tolist())
-        lmp.command(f"set type 1 diameter {2 * grains.radius!r}")
-        lmp.command(f"set type 1 density {grains.density!r}")
         lmp.command(f"run {steps}")
-        theirs = lmp.numpy.extract_atom("v")[:n].copy()
+        theirs = lmp.numpy.extract_atom("v")[:grains.n_grains].copy()
     finally:
         lmp.close()
     soft.advance(steps * law["dt"])
@@ -83,6 +78,23 @@ def test_a_grain_on_a_partitions_edge_reflects_alike():
     np.testing.assert_allclose(theirs[0], ours[0], atol=3e-4)
     with pytest.raises(ValueError, match="thickness"):
         o.slab_commands(edmd.SpaceGrainsCell(), {"kn": 1.0, "eps_wall": 0.9, "xgt_wall": 1.0, "mu": 0.0})
+
+
+@needs_lammps
+def test_a_moving_piston_kicks_alike():
+    """A grain at rest 4.2 mm above the bottom piston's mid-position (the paper's cell, no
+    partitions) is hit as the piston rises (at 0.14 T, at 0.2 m/s; it leaves at 0.378 m/s): LAMMPS' wiggling wall,
+    its cosine turned into our sine by the deck's quarter period before the atoms, kicks it
+    as our piston does, to 1 %; hit a quarter period late or by a wall wiggling about
+    another centre, the grain would leave at another speed (or not at all)."""
+    cell = edmd.SpaceGrainsCell(partition_height=0.0)
+    g = edmd.Grains(n_grains=1, restitution=0.85)
+    pos, vel = np.array([[15e-3, 15e-3, -20.7e-3]]), np.zeros((1, 3))
+    ours, theirs, _ = _after(g, pos, vel, 40000, container=cell)
+    assert ours[0, 2] > 0.2                                          # kicked up
+    assert theirs[0, 2] == pytest.approx(ours[0, 2], rel=1e-2)
+    with pytest.raises(ValueError, match="quarter period"):
+        o.cell_commands(cell, o.contact_law(SoftEngine(cell, g, pos, vel, threads=1)), 3e-7)
 
 
 def test_the_sampled_step_divides_a_sampling_interval():

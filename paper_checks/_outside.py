@@ -86,9 +86,11 @@ def contact_law(soft) -> dict:
 
 
 def _model(law: dict, wall: bool) -> str:
+    """A granular model's arguments; ``law["clip"]``: LAMMPS' ``limit_damping``, which sets an
+    attractive normal force to zero (and so the friction it caps), as neither of our engines does."""
     eps, xgt = (law["eps_wall"], law["xgt_wall"]) if wall else (law["eps"], law["xgt"])
     return (f"hooke {law['kn']!r} {eps!r} damping coeff_restitution "
-            f"tangential linear_nohistory {xgt!r} {law['mu']!r}")
+            f"tangential linear_nohistory {xgt!r} {law['mu']!r}" + (" limit_damping" if law.get("clip") else ""))
 
 
 def slab_commands(container, law: dict) -> list[str]:
@@ -322,20 +324,21 @@ def run_lammps(sim, warmup: int, n_periods: int, sampler: GasSampler, law: dict)
 def _codes(run, log: bool = False):
     """What a run of every code shares: (engine name, warm-up periods, sampled periods, the
     event engine's Simulation from the seed's initial state (its events logged if ``log``), a
-    function making our soft engine's Simulation from that state, the LAMMPS contact law).
+    function making our soft engine's Simulation from that state, the LAMMPS contact law (with
+    ``clip``, a run parameter, as :func:`_model` has it), the soft engine).
     The soft engine and LAMMPS take the soft engine's contact law (at IMPACT_SPEED in a
     shaken box, at the container's default in a cell) and its time step made a sampled one."""
     import edmd
     from edmd.engines.soft.engine import SoftEngine
     from edmd.simulation import split_parameters
     params = dict(run.params)
-    engine, warmup = params.pop("engine", "event"), params.pop("warmup")
+    engine, warmup, clip = params.pop("engine", "event"), params.pop("warmup"), params.pop("clip", False)
     container, grains, _e, _o, fillings = split_parameters(params)
     options = {"log_size": 40 * grains.n_grains * run.n_periods} if log else None
     start = edmd.Simulation(container, grains, seed=run.seed, fillings=fillings, engine_options=options)
     impact = IMPACT_SPEED if isinstance(container, edmd.ShakenBox) else None
     soft = SoftEngine(container, grains, start.positions, start.velocities, impact_speed=impact, threads=1)
-    law = {**contact_law(soft), "dt": sampled_step(container.period, soft.time_step)[0]}
+    law = {**contact_law(soft), "dt": sampled_step(container.period, soft.time_step)[0], "clip": clip}
 
     def ours_soft():
         return edmd.Simulation(container, grains, engine="soft", positions=start.positions,

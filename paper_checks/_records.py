@@ -76,7 +76,8 @@ CELL_CHECKPOINT = {"event": 50, "soft": 5}
 #: The mixture cell runs: periods between the position snapshots, bins of each species' profile
 #: along z between the pistons' mean positions (averaged over the snapshots of the last third).
 MIXTURE_SNAPSHOT, MIXTURE_BINS = 25, 10
-#: Relative cost of a soft-sphere run against an event-driven one (load balancing only).
+#: Relative cost of a soft-sphere run (our soft engine, LAMMPS) against an event-driven one
+#: (load balancing only).
 SOFT_COST = 400.0
 #: Format of the record tables (a table of another format is not read).
 TABLE_FORMAT = "paper_checks record table 3"
@@ -185,7 +186,7 @@ class RunSpec:
     @property
     def cost(self) -> float:
         """Rough relative CPU cost (grain-periods), for load balancing."""
-        return float(self.n_grains * self.n_periods) * (SOFT_COST if self.engine == "soft" else 1.0)
+        return float(self.n_grains * self.n_periods) * (SOFT_COST if self.engine in ("soft", "lammps") else 1.0)
 
 
 def _plain(p: dict) -> dict:

@@ -12,14 +12,10 @@ grain-step and our cost against LAMMPS' (below 1: we are faster). Needs the ``[l
 extra and a quiet machine.
 """
 import argparse
-import json
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
-
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -31,48 +27,37 @@ CELL = edmd.SpaceGrainsCell(partition_height=0.0, compartments=(1, 1))
 
 
 def start(n: int, seed: int = 1):
-    """Positions and velocities of our uniform start of N ``Grains.paper`` in CELL."""
+    """Grains, positions, velocities of our uniform start of N ``Grains.paper`` in CELL, and
+    the contact law of both codes (its step made one that divides the sampling interval, as
+    the LAMMPS deck of a cell needs)."""
     sim = edmd.Simulation(CELL, edmd.Grains.paper(n), seed=seed)
-    return sim.grains, sim.positions, sim.velocities
+    soft = SoftEngine(CELL, sim.grains, sim.positions, sim.velocities, threads=1)
+    law = {**o.contact_law(soft), "dt": o.sampled_step(CELL.period, soft.time_step)[0]}
+    return sim.grains, sim.positions, sim.velocities, law
 
 
 def ours(n: int, steps: int, threads: int) -> float:
     """Wall seconds per grain-step of our soft engine on ``threads`` threads."""
-    grains, pos, vel = start(n)
-    soft = SoftEngine(CELL, grains, pos, vel, threads=threads)
-    dt = soft.time_step
-    soft.advance(steps // 10 * dt)
+    grains, pos, vel, law = start(n)
+    soft = SoftEngine(CELL, grains, pos, vel, threads=threads, dt=law["dt"])
+    soft.advance(steps // 10 * law["dt"])
     t0 = time.perf_counter()
-    soft.advance(soft.time + steps * dt)
+    soft.advance(soft.time + steps * law["dt"])
     return (time.perf_counter() - t0) / (n * steps)
 
 
 def lammps(n: int, steps: int, ranks: int) -> float:
     """Wall seconds per grain-step of LAMMPS on ``ranks`` MPI ranks (its loop time)."""
-    grains, pos, vel = start(n)
-    law = o.contact_law(SoftEngine(CELL, grains, pos, vel, threads=1))
-    with tempfile.TemporaryDirectory() as tmp:
-        state = Path(tmp) / "state.npz"
-        np.savez(state, pos=pos, vel=vel, radius=grains.radius, density=grains.density, steps=steps,
-                 law=json.dumps({**law, "radius": grains.radius}))
-        mpiexec = Path(sys.prefix) / "bin" / "mpiexec"
-        out = subprocess.run([str(mpiexec), "-n", str(ranks), sys.executable, __file__, "--worker", str(state)],
-                             capture_output=True, text=True, check=True).stdout
+    mpiexec = Path(sys.prefix) / "bin" / "mpiexec"
+    out = subprocess.run([str(mpiexec), "-n", str(ranks), sys.executable, __file__, "--worker", str(n),
+                          "--steps", str(steps)], capture_output=True, text=True, check=True).stdout
     return float(out.split("loop:")[1].split()[0]) / (n * steps)
 
 
-def worker(state: str) -> None:
-    """One MPI rank of a LAMMPS run (``--worker``): prints the timed loop's wall seconds."""
-    s = np.load(state)
-    law = json.loads(str(s["law"]))
-    lmp = o.lammps_class()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
-    for c in o.cell_commands(CELL, law, law["dt"]):
-        lmp.command(c)
-    n = len(s["pos"])
-    lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, s["pos"].ravel().tolist(), s["vel"].ravel().tolist())
-    lmp.command(f"set type 1 diameter {2 * float(s['radius'])!r}")
-    lmp.command(f"set type 1 density {float(s['density'])!r}")
-    steps = int(s["steps"])
+def worker(n: int, steps: int) -> None:
+    """One MPI rank of a LAMMPS run (``--worker N``): prints the timed loop's wall seconds."""
+    grains, pos, vel, law = start(n)
+    lmp = o.open_lammps(CELL, grains, law, law["dt"], pos, vel)
     lmp.command(f"run {steps // 10}")
     t0 = time.perf_counter()
     lmp.command(f"run {steps}")
@@ -86,10 +71,10 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n", type=int, nargs="+", default=[4200])
     p.add_argument("--steps", type=int, default=2000)
-    p.add_argument("--worker", help=argparse.SUPPRESS)
+    p.add_argument("--worker", type=int, help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     if a.worker:
-        worker(a.worker)
+        worker(a.worker, a.steps)
         return
     print(f"the paper's cell without partitions, Grains.paper; us per grain-step (wall), {a.steps} steps")
     print(f"{'N':>6} {'cores':>5} {'ours':>8} {'LAMMPS':>8} {'ours/LAMMPS':>12}")

@@ -123,6 +123,34 @@ def test_the_blocks_and_the_profile_statistic():
 @needs_lammps
 def test_quick_check(tmp_path):
     rows = ol.run(Context(out=tmp_path, quick=True, jobs=1))
-    assert rows[0].passed and rows[0].ours == 3
-    assert sum("against LAMMPS" in r.quantity for r in rows) == 2 * (len(ol.SCALARS) + 1) + 1   # + merged hits
-    assert (tmp_path / "outside_lammps.png").stat().st_size > 0
+    assert rows[0].passed and rows[0].ours == len(ol.plan(Context(out=tmp_path, quick=True))) == 10
+    assert sum("against LAMMPS" in r.quantity for r in rows) == 2 * (len(ol.SCALARS) + 1) + 1 + 2 + 2 + 2 + 4
+    assert {r.status for r in rows[1:]} == {"INFO"}                     # a few periods inform
+    eggers = [r for r in rows if r.quantity.startswith("Eggers' box (A")]
+    assert len(eggers) == 2 and all(r.ours > 0 and r.paper > 0 for r in eggers)   # b and a fitted
+    for name in ("outside_lammps.png", "outside_lammps_cells.png"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_the_cell_blocks_and_the_eggers_fit():
+    """Block values of cell records, and Eggers' F fitted to synthetic outflows drawn from a
+    known F (binomial outflows of a two-compartment box): b back within its jackknife error."""
+    import reduced
+    rng = np.random.default_rng(3)
+    rec = {"ke": rng.normal(1.0, 0.1, (10, 4)), "D": rng.normal(0.2, 0.01, (10, 4)),
+           "zprof": rng.poisson(20, (10, 4, 30)).astype(np.int16)}
+    b = ol.cell_blocks([rec, rec], 5)
+    assert b["ke"].shape == (4, 4) and b["D"].shape == (4,) and b["phase_profile"].shape == (4, 4, 30)
+    np.testing.assert_allclose(b["profile"].sum(axis=1), 1.0)
+    F = reduced.EggersFlux(a=2e-4, b=2.5e-5)
+    records = []
+    for n0 in (200, 400, 600, 300):
+        fill, trans = [np.array([n0, 0])], []
+        for _ in range(300):
+            x = rng.binomial(fill[-1], np.minimum(F(fill[-1].astype(float)) / np.maximum(fill[-1], 1), 1.0))
+            t = np.diag(fill[-1] - x) + np.array([[0, x[0]], [x[1], 0]])
+            trans.append(t)
+            fill.append(t.sum(axis=0))
+        records.append({"fillings": np.array(fill), "transitions": np.array(trans)})
+    fit = ol.eggers_flux(records)
+    assert abs(fit["b"] - 2.5e-5) < 3.5 * fit["err_b"] + 1e-6 and fit["err_b"] > 0

@@ -98,10 +98,11 @@ json.dump(out, sys.stdout)
 """
 
 
-def test_threads_change_only_the_order_of_the_sums():
+def test_threads_do_not_change_the_run():
     """A dense soft gas (packing 0.25, several contacts per grain) advanced on 1 and 2 threads:
-    the same contacts, the same state to 1e-9 (the pair list is cut in two chunks summed in
-    another order), one thread repeatable to the last bit, and the thread count recorded. In a
+    the same contacts and the same state to the last bit (each grain adds its pairs up in its
+    incidence list's order, whichever thread computed them), one thread repeatable to the last
+    bit, and the thread count recorded. In a
     subprocess: the test process itself never starts OpenMP threads, which a later fork of a
     process pool would inherit badly."""
     import json
@@ -116,7 +117,7 @@ def test_threads_change_only_the_order_of_the_sums():
     assert done.returncode == 0, done.stderr[-2000:]
     runs = {k: (np.array(v[0]), v[1], v[2]) for k, v in json.loads(done.stdout).items()}
     assert runs["one"][1] > 500 and runs["one"][1] == runs["two"][1]
-    np.testing.assert_allclose(runs["two"][0], runs["one"][0], rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(runs["two"][0], runs["one"][0])
     np.testing.assert_array_equal(runs["one again"][0], runs["one"][0])
     assert (runs["one"][2], runs["two"][2]) == (1, 2)
 
@@ -147,10 +148,10 @@ json.dump(out, sys.stdout)
 
 
 def test_adaptive_threads_do_not_change_the_run():
-    """The default from PARALLEL_FROM grains on cuts the pair list into one chunk per core and
-    runs each slice on one thread or on all (ThreadChoice): whatever the schedule of threads
-    and slice lengths, the run is the one of a fixed two-chunk, two-thread run, to the last
-    bit. In a subprocess (OpenMP threads stay out of the test process)."""
+    """The default from PARALLEL_FROM grains on runs each slice on one thread or on all
+    (ThreadChoice): whatever the schedule of threads and slice lengths, the run is the one of
+    a fixed two-thread run, to the last bit. In a subprocess (OpenMP threads stay out of the
+    test process)."""
     import json
     import subprocess
     import sys

@@ -163,8 +163,8 @@ def _soft_push(geom, point, t, n, depth=1e-6):
     vel = np.array([[0.0, 0.0, 0.0]])
     no_pairs = np.zeros(0, np.int64)
     sk.forces(t, t, pos, pos.copy(), vel, np.zeros((1, 3)), acc, alpha, geom, params, props, False,
-              no_pairs, no_pairs, 0, np.zeros(sk.SC_SIZE, np.int64), False, np.zeros((1, 1, 3)),
-              np.zeros((1, 1, 3)))
+              no_pairs, no_pairs, 0, np.zeros(sk.SC_SIZE, np.int64), False, np.zeros(2, np.int64),
+              no_pairs, np.zeros((0, 9)), np.zeros(0, np.bool_))
     return acc[0]
 
 

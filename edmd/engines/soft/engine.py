@@ -208,15 +208,13 @@ class SoftEngine(Engine):
         Impact speed at which the overlap is R/100 (default: the container's, twice the
         piston speed); k_n scales as its square (a stiffness-convergence knob).
     threads : int or None
-        Threads of the integrator and the force loop. The pair list is cut into this many
-        chunks, so a run depends on ``threads`` only to floating-point order, and with one
-        thread it is the serial loop's to the last bit. Default: below :data:`PARALLEL_FROM`
-        grains one thread (starting the parallel loops of a step costs more than they save,
-        ``benchmarks/bench_soft.py``); from there on the pair list is cut into one chunk per
-        core and each slice of steps runs on one thread or on all, whichever ran faster
-        lately (:class:`ThreadChoice`: a parallel step waits for its slowest thread, so on a
-        machine whose other cores are busy one thread is the faster); the chunks being fixed,
-        the run is the same whichever threads ran it.
+        Threads of the integrator and the force loop. Each grain adds up its pairs' forces in
+        one fixed order, so a run is the same to the last bit on any number of threads.
+        Default: below :data:`PARALLEL_FROM` grains one thread (starting the parallel loops
+        of a step costs more than they save, ``benchmarks/bench_soft.py``); from there on
+        each slice of steps runs on one thread or on all, whichever ran faster lately
+        (:class:`ThreadChoice`: a parallel step waits for its slowest thread, so on a machine
+        whose other cores are busy one thread is the faster).
 
     Examples
     --------
@@ -247,10 +245,8 @@ class SoftEngine(Engine):
         if not (isinstance(threads, (int, np.integer)) and 1 <= threads <= most):
             raise ParameterError(f"threads={threads!r} must be an integer in [1, {most}] "
                                  "(numba's threads on this machine)")
-        #: chunks of the pair list, and the most threads a slice runs on
+        #: the most threads a slice runs on
         self.threads = int(threads)
-        self._buf_acc = np.zeros((self.threads, n, 3))
-        self._buf_alpha = np.zeros((self.threads, n, 3))
         self.container, self.grains = container, grains
         self.geom = container.kernel_array()
         v = container.impact_speed if impact_speed is None else float(impact_speed)
@@ -334,8 +330,8 @@ class SoftEngine(Engine):
         with self._threads():
             k.forces(self.time, self.time, self.pos, self.pos, self.vel, self.omega, self.acc,
                      self.alpha, self.geom, self.params, self.props, self.periodic, self._pair_i,
-                     self._pair_j, int(self._n_pairs[0]), self.counters, False, self._buf_acc,
-                     self._buf_alpha)
+                     self._pair_j, int(self._n_pairs[0]), self.counters, False, self._inc_start,
+                     self._inc_pair, self._pair_force, self._touching)
         if accelerations is not None:
             self.acc[:] = np.asarray(accelerations, dtype=np.float64).reshape(n, 3)
         if angular_accelerations is not None:
@@ -348,20 +344,27 @@ class SoftEngine(Engine):
         self._head = np.full(int(np.prod(self.ncell)), -1, np.int64)
         self._nxt = np.empty(n, np.int64)
         self._gcell = np.empty((n, 3), np.int64)
-        cap = max(64, 4 * n)
+        self._inc_start = np.zeros(n + 1, np.int64)
+        self._pairs(max(64, 4 * n))
+
+    def _pairs(self, cap: int) -> None:
+        """The pair list's arrays for ``cap`` pairs: the pairs, each grain's incidence list,
+        each pair's contact force and whether it touches."""
         self._pair_i = np.empty(cap, np.int64)
         self._pair_j = np.empty(cap, np.int64)
+        self._inc_pair = np.empty(2 * cap, np.int64)
+        self._pair_force = np.zeros((cap, 9))
+        self._touching = np.zeros(cap, np.bool_)
 
     def _grow(self):
-        cap = 2 * self._pair_i.shape[0]
-        self._pair_i = np.empty(cap, np.int64)
-        self._pair_j = np.empty(cap, np.int64)
+        self._pairs(2 * self._pair_i.shape[0])
 
     def _build(self):
         while True:
             m = k.build_pairs(self.pos, self.ncell, self.cell_size, self.origin, self.periodic,
                               lay.size_x(self.geom), 2 * self.params[k.S_RADIUS] + self.params[k.S_SKIN],
-                              self._head, self._nxt, self._gcell, self._pair_i, self._pair_j)
+                              self._head, self._nxt, self._gcell, self._pair_i, self._pair_j,
+                              self._inc_start, self._inc_pair)
             if m >= 0:
                 break
             self._grow()
@@ -458,13 +461,14 @@ class SoftEngine(Engine):
                     numba.set_num_threads(threads)
                     end = min(n_steps, s + max(1, int(share * slice_steps)))
                     began, wall0 = s, time.perf_counter()
-                status, s = k.advance(self.time, h, s, end, self.pos, self.vel, self.omega,
-                                      self.acc, self.alpha, self._acc_new, self._alpha_new,
-                                      self._pos_old, self._vpred, self._wpred, self._pos_build,
-                                      self.geom, self.params, self.props, self.ncell, self.cell_size,
-                                      self.origin, self.periodic, self._head, self._nxt,
-                                      self._gcell, self._pair_i, self._pair_j, self._n_pairs,
-                                      self.counters, self._buf_acc, self._buf_alpha)
+                status, s = k.advance(self.time, h, s, end, self.pos, self.vel, self.omega, self.acc,
+                                      self.alpha, self._acc_new, self._alpha_new, self._pos_old,
+                                      self._vpred, self._wpred, self._pos_build, self.geom,
+                                      self.params, self.props, self.ncell, self.cell_size,
+                                      self.origin, self.periodic, self._head, self._nxt, self._gcell,
+                                      self._pair_i, self._pair_j, self._n_pairs, self.counters,
+                                      self._inc_start, self._inc_pair, self._pair_force,
+                                      self._touching)
                 if choice is not None and s > began:
                     choice.took(threads, (time.perf_counter() - wall0) / (s - began))
                 if status == k.STATUS_OVERFLOW:

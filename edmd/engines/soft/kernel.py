@@ -39,6 +39,10 @@ from ... import surfaces as sf
 from ..._jit import jit, jit_inline, jit_parallel
 from .. import cells
 
+#: :func:`edmd.surfaces.surface_distance` inlined: a call would count references to the
+#: container's array, one count that every thread of the grain loop would write.
+_surface_distance = jit_inline(sf.surface_distance.py_func)
+
 #: Each grain's radius [m], mass [kg], moment of inertia [kg m^2] (float arrays) and species (int).
 GrainProps = namedtuple("GrainProps", "radius mass inertia species")
 
@@ -88,8 +92,10 @@ def _min_image(dx, box, periodic):
 
 @jit
 def build_pairs(pos, ncell, cell_size, origin, periodic, box, reach, head, nxt, gcell,
-                pair_i, pair_j):
-    """All pairs (i < j) closer than ``reach`` [m] into ``pair_i``, ``pair_j``.
+                pair_i, pair_j, inc_start, inc_pair):
+    """All pairs (i < j) closer than ``reach`` [m] into ``pair_i``, ``pair_j``, and each
+    grain's pairs in ascending order (its incidence list: ``inc_pair[inc_start[g]:
+    inc_start[g + 1]]``, ``inc_pair`` twice as long as ``pair_i``).
 
     Returns the number of pairs, or -1 when the arrays are too small. ``head`` must be all -1
     on entry and is left all -1 (only the cells in use are touched: O(N)).
@@ -157,6 +163,21 @@ def build_pairs(pos, ncell, cell_size, origin, periodic, box, reach, head, nxt, 
         head[(gcell[g, 2] * ncell[1] + gcell[g, 1]) * ncell[0] + gcell[g, 0]] = -1
     if overflow:
         return -1
+    # incidence lists, each in ascending pair order (nxt, free again, counts the places)
+    for g in range(n + 1):
+        inc_start[g] = 0
+    for q in range(m):
+        inc_start[pair_i[q] + 1] += 1
+        inc_start[pair_j[q] + 1] += 1
+    for g in range(n):
+        inc_start[g + 1] += inc_start[g]
+        nxt[g] = inc_start[g]
+    for q in range(m):
+        a, b = pair_i[q], pair_j[q]
+        inc_pair[nxt[a]] = q
+        nxt[a] += 1
+        inc_pair[nxt[b]] = q
+        nxt[b] += 1
     return m
 
 
@@ -243,7 +264,7 @@ def _wall_force_on(i, pistons, pos, pos_old, vel, omega, geom, params, props, co
         if f >= 4 + n_slabs:
             kind, code, counter = ph.EV_PISTON, f - 4 - n_slabs, 2
             wall_vz = pistons[1] if code == 0 else pistons[3]
-        d, nx, ny, nz = sf.surface_distance(kind, code, x, y, z, geom, zb, zt)
+        d, nx, ny, nz = _surface_distance(kind, code, x, y, z, geom, zb, zt)
         overlap = radius - d
         if overlap <= 0.0 or (nx == 0.0 and ny == 0.0 and nz == 0.0):
             continue                     # apart, or the centre on a slab: no normal
@@ -262,7 +283,7 @@ def _wall_force_on(i, pistons, pos, pos_old, vel, omega, geom, params, props, co
         qy += by
         qz += bz
         if count:   # a contact that started this step
-            d_old = sf.surface_distance(kind, code, pos_old[i, 0], pos_old[i, 1],
+            d_old = _surface_distance(kind, code, pos_old[i, 0], pos_old[i, 1],
                                         pos_old[i, 2], geom, zb_old, zt_old)[0]
             if d_old >= radius:
                 n_wall += counter == 0
@@ -318,51 +339,32 @@ def _pair_force(i, j, pos, vel, omega, params, props, box, periodic):
 
 @jit_parallel
 def _pair_forces(pos, pos_old, vel, omega, params, props, geom, periodic, pair_i, pair_j,
-                 n_pairs, count, buf_acc, buf_alpha):
-    """The pair contacts' accelerations, the pair list cut into ``buf_acc.shape[0]`` equal
-    chunks, one per thread, each summed into its own buffer (``buf_acc``, ``buf_alpha``:
-    (chunks, n, 3)); with ``count``, the number of contacts begun since ``pos_old``."""
-    n = pos.shape[0]
-    mass, inertia, radius = props.mass, props.inertia, props.radius
-    rot = params[S_ROT] > 0.0
+                 n_pairs, count, pair_force, touching):
+    """Each listed pair's contact, in parallel over the pairs: ``touching[p]`` and, if so,
+    ``pair_force[p]`` = (F on i [N], torque on i, torque on j [N m]); with ``count``, the
+    number of contacts begun since ``pos_old``. Each grain adds its pairs up later, in its
+    incidence list's order (:func:`_grain_acceleration`): the sums are the serial loop's,
+    whatever the number of threads."""
+    radius = props.radius
     box = lay.size_x(geom)
-    n_chunks = buf_acc.shape[0]
-    pair_counts = np.zeros(n_chunks, np.int64)
-    for c in prange(n_chunks):
-        ba, bw = buf_acc[c], buf_alpha[c]
-        for i in range(n):
-            for d in range(3):
-                ba[i, d] = 0.0
-                bw[i, d] = 0.0
-        for p in range(c * n_pairs // n_chunks, (c + 1) * n_pairs // n_chunks):
-            i, j = pair_i[p], pair_j[p]
-            touching, fx, fy, fz, qx, qy, qz, ux, uy, uz = _pair_force(
-                i, j, pos, vel, omega, params, props, box, periodic)
-            if not touching:
-                continue
-            if rot:
-                ii, ij = inertia[i], inertia[j]
-                bw[i, 0] += qx / ii
-                bw[i, 1] += qy / ii
-                bw[i, 2] += qz / ii
-                bw[j, 0] += ux / ij
-                bw[j, 1] += uy / ij
-                bw[j, 2] += uz / ij
-            mi, mj = mass[i], mass[j]
-            ba[i, 0] += fx / mi
-            ba[i, 1] += fy / mi
-            ba[i, 2] += fz / mi
-            ba[j, 0] -= fx / mj
-            ba[j, 1] -= fy / mj
-            ba[j, 2] -= fz / mj
-            if count:
-                ox = _min_image(pos_old[j, 0] - pos_old[i, 0], box, periodic)
-                oy = _min_image(pos_old[j, 1] - pos_old[i, 1], box, periodic)
-                oz = _min_image(pos_old[j, 2] - pos_old[i, 2], box, periodic)
-                sigma = radius[i] + radius[j]
-                if ox * ox + oy * oy + oz * oz >= sigma * sigma:
-                    pair_counts[c] += 1
-    return pair_counts.sum()
+    begun = 0
+    for p in prange(n_pairs):
+        i, j = pair_i[p], pair_j[p]
+        touch, fx, fy, fz, qx, qy, qz, ux, uy, uz = _pair_force(
+            i, j, pos, vel, omega, params, props, box, periodic)
+        touching[p] = touch
+        if not touch:
+            continue
+        f = pair_force[p]
+        f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8] = fx, fy, fz, qx, qy, qz, ux, uy, uz
+        if count:
+            ox = _min_image(pos_old[j, 0] - pos_old[i, 0], box, periodic)
+            oy = _min_image(pos_old[j, 1] - pos_old[i, 1], box, periodic)
+            oz = _min_image(pos_old[j, 2] - pos_old[i, 2], box, periodic)
+            sigma = radius[i] + radius[j]
+            if ox * ox + oy * oy + oz * oz >= sigma * sigma:
+                begun += 1
+    return begun
 
 
 @jit_inline
@@ -381,20 +383,36 @@ def _surroundings(t, t_old, geom):
 
 @jit_inline
 def _grain_acceleration(i, pistons, gx, gy, gz, pos, pos_old, vel, omega, acc, alpha, geom,
-                        params, props, count, buf_acc, buf_alpha):
-    """Grain i's acceleration and angular acceleration into ``acc[i]``, ``alpha[i]``: its pair
-    buffers added in chunk order, then the walls' forces and the field; returns the wall,
-    edge and piston contacts begun this step."""
+                        params, props, count, pair_i, inc_start, inc_pair, pair_force, touching):
+    """Grain i's acceleration and angular acceleration into ``acc[i]``, ``alpha[i]``: its
+    touching pairs added in ascending order, then the walls' forces and the field; returns
+    the wall, edge and piston contacts begun this step."""
     m, inertia = props.mass[i], props.inertia[i]
     rot = params[S_ROT] > 0.0
-    for d in range(3):
-        a = 0.0
-        w = 0.0
-        for c in range(buf_acc.shape[0]):
-            a += buf_acc[c, i, d]
-            w += buf_alpha[c, i, d]
-        acc[i, d] = a
-        alpha[i, d] = w
+    ax = ay = az = wx = wy = wz = 0.0
+    for k in range(inc_start[i], inc_start[i + 1]):
+        p = inc_pair[k]
+        if not touching[p]:
+            continue
+        f = pair_force[p]
+        if pair_i[p] == i:
+            ax += f[0] / m
+            ay += f[1] / m
+            az += f[2] / m
+            if rot:
+                wx += f[3] / inertia
+                wy += f[4] / inertia
+                wz += f[5] / inertia
+        else:
+            ax -= f[0] / m
+            ay -= f[1] / m
+            az -= f[2] / m
+            if rot:
+                wx += f[6] / inertia
+                wy += f[7] / inertia
+                wz += f[8] / inertia
+    acc[i, 0], acc[i, 1], acc[i, 2] = ax, ay, az
+    alpha[i, 0], alpha[i, 1], alpha[i, 2] = wx, wy, wz
     nw = ne = npi = 0
     if not lay.is_box(geom):
         fx, fy, fz, qx, qy, qz, nw, ne, npi = _wall_force_on(i, pistons, pos, pos_old, vel,
@@ -415,21 +433,21 @@ def _grain_acceleration(i, pistons, gx, gy, gz, pos, pos_old, vel, omega, acc, a
 
 @jit_parallel
 def forces(t, t_old, pos, pos_old, vel, omega, acc, alpha, geom, params, props, periodic,
-           pair_i, pair_j, n_pairs, counters, count, buf_acc, buf_alpha):
+           pair_i, pair_j, n_pairs, counters, count, inc_start, inc_pair, pair_force, touching):
     """Accelerations ``acc`` and angular accelerations ``alpha`` at time t [s].
 
     ``vel``, ``omega`` are the (predicted) velocities at t. With ``count``, contacts that have
     begun since the positions ``pos_old`` at ``t_old`` are counted. No two threads write the
-    same number, and the result depends on the number of chunks of the pair list only (one
-    chunk: the serial sums, to the last bit).
+    same number, and the result is the serial loop's to the last bit on any number of threads.
     """
     counters[SC_PAIR] += _pair_forces(pos, pos_old, vel, omega, params, props, geom, periodic,
-                                      pair_i, pair_j, n_pairs, count, buf_acc, buf_alpha)
+                                      pair_i, pair_j, n_pairs, count, pair_force, touching)
     pistons, gx, gy, gz = _surroundings(t, t_old, geom)
     walls = edges = piston_contacts = 0
     for i in prange(pos.shape[0]):
         nw, ne, npi = _grain_acceleration(i, pistons, gx, gy, gz, pos, pos_old, vel, omega, acc,
-                                          alpha, geom, params, props, count, buf_acc, buf_alpha)
+                                          alpha, geom, params, props, count, pair_i, inc_start,
+                                          inc_pair, pair_force, touching)
         walls += nw
         edges += ne
         piston_contacts += npi
@@ -467,14 +485,15 @@ def _drift(i, h, pos, vel, omega, acc, alpha, pos_old, vpred, wpred, pos_build, 
 @jit_parallel
 def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, alpha_new,
             pos_old, vpred, wpred, pos_build, geom, params, props, ncell, cell_size, origin,
-            periodic, head, nxt, gcell, pair_i, pair_j, n_pairs, counters, buf_acc, buf_alpha):
+            periodic, head, nxt, gcell, pair_i, pair_j, n_pairs, counters, inc_start, inc_pair,
+            pair_force, touching):
     """Velocity-Verlet steps s_begin..s_end-1 of length h [s]; step s ends at t_start + (s+1) h.
 
     ``n_pairs[0]`` is the current length of the Verlet list (-1: rebuild at the next step).
     Returns (status, next step): STATUS_OVERFLOW when the pair arrays are too small (grow them
     and call again from the returned step, which has not been taken).
 
-    Two parallel loops a step (starting one costs microseconds): the pair chunks, then one
+    Two parallel loops a step (starting one costs about a microsecond): the pairs, then one
     pass over the grains that adds up each grain's force, kicks it and drifts it into the
     next step.
     """
@@ -494,7 +513,7 @@ def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, al
         t = t_start + (s + 1) * h
         if n_pairs[0] < 0 or moved > 0:
             m = build_pairs(pos, ncell, cell_size, origin, periodic, box, reach, head, nxt,
-                            gcell, pair_i, pair_j)
+                            gcell, pair_i, pair_j, inc_start, inc_pair)
             if m < 0:
                 # undo this step's drift and report
                 for i in range(n):
@@ -508,15 +527,15 @@ def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, al
                 for d in range(3):
                     pos_build[i, d] = pos[i, d]
         counters[SC_PAIR] += _pair_forces(pos, pos_old, vpred, wpred, params, props, geom,
-                                          periodic, pair_i, pair_j, n_pairs[0], True, buf_acc,
-                                          buf_alpha)
+                                          periodic, pair_i, pair_j, n_pairs[0], True, pair_force,
+                                          touching)
         pistons, gx, gy, gz = _surroundings(t, t_old, geom)
         drift = s + 1 < s_end
         moved = walls = edges = piston_contacts = 0
         for i in prange(n):
             nw, ne, npi = _grain_acceleration(i, pistons, gx, gy, gz, pos, pos_old, vpred, wpred,
                                               acc_new, alpha_new, geom, params, props, True,
-                                              buf_acc, buf_alpha)
+                                              pair_i, inc_start, inc_pair, pair_force, touching)
             walls += nw
             edges += ne
             piston_contacts += npi

@@ -281,22 +281,30 @@ print("events", run.stats["events"], "events_per_s", run.stats["events"] / (time
 """
 
 
-def cell_rate(source, n=4200, periods=40, kind="cell"):
-    """(events, events per CPU second) of the paper's cell (``kind="cell"``, ``periods``
-    periods) or the periodic gas (``"box"``, 0.02 s a period) run by the ``edmd`` of checkout
-    ``source`` (a folder holding ``edmd/``; None: this one) in a subprocess."""
+def run_checkout(source, script: str, *args) -> list[str]:
+    """The words ``script`` (Python source) prints, run with ``args`` in a subprocess that
+    imports ``edmd`` from checkout ``source`` (a folder holding ``edmd/``; None: this one);
+    the script prints ``package`` and ``edmd.__file__`` last, which is checked."""
     import os
     import sys
     env = dict(os.environ)
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     source = os.path.abspath(source) if source is not None else None
     env["PYTHONPATH"] = str(source or here)        # ``python -c`` also puts its cwd first
-    out = subprocess.run([sys.executable, "-c", _RATE, kind, str(n), str(periods)], env=env,
+    out = subprocess.run([sys.executable, "-c", script, *map(str, args)], env=env,
                          cwd=source or here, capture_output=True, text=True,
                          check=True).stdout.split()
     package = out[out.index("package") + 1]
     if not os.path.abspath(package).startswith(os.path.join(source or here, "")):
         raise RuntimeError(f"the run imported {package}, not the edmd of {source or here}")
+    return out
+
+
+def cell_rate(source, n=4200, periods=40, kind="cell"):
+    """(events, events per CPU second) of the paper's cell (``kind="cell"``, ``periods``
+    periods) or the periodic gas (``"box"``, 0.02 s a period) run by the ``edmd`` of checkout
+    ``source`` (a folder holding ``edmd/``; None: this one) in a subprocess."""
+    out = run_checkout(source, _RATE, kind, n, periods)
     return int(out[out.index("events") + 1]), float(out[out.index("events_per_s") + 1])
 
 

@@ -5,6 +5,7 @@ numba's, grain-steps per second and seconds per drive period, and the event engi
     python benchmarks/bench_soft.py --loaded [--n 4200]   # the default against 1 and all threads,
                                                           # idle and beside a busy process
     python benchmarks/bench_soft.py --layout [--n 4200 20000]  # grains in cell order or not
+    python benchmarks/bench_soft.py --versus ../old [--n 1000 4200]  # against another checkout
 
 The soft-sphere reference runs ``--periods`` periods (one and all threads, alternating twice,
 the better of each kept: the host's speed drifts), the event-driven engine fifty times as
@@ -102,6 +103,48 @@ def print_layout(sizes, steps=20000, rounds=2):
                   f"{best['random'] / best['cell']:>5.2f}x", flush=True)
 
 
+#: The soft engine in the paper's cell without partitions (bench_lammps' deck: explicit
+#: Grains.paper values), from our uniform start, in a subprocess: wall us per grain-step and a
+#: digest of the final state.
+_SOFT_RATE = """
+import hashlib, sys, time, edmd
+from edmd.engines.soft.engine import SoftEngine
+n, threads, steps = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
+cell = edmd.SpaceGrainsCell(partition_height=0.0, compartments=(1, 1))
+grains = edmd.Grains(n_grains=n, restitution=0.85, friction=0.3, tangential_restitution=0.35)
+sim = edmd.Simulation(cell, grains, seed=1)
+soft = SoftEngine(cell, grains, sim.positions, sim.velocities, threads=threads)
+dt = soft.time_step
+soft.advance(steps // 10 * dt)
+t0 = time.perf_counter()
+soft.advance(soft.time + steps * dt)
+cost = (time.perf_counter() - t0) / (n * steps)
+print("us", 1e6 * cost, "state", hashlib.sha256(soft.pos.tobytes() + soft.vel.tobytes()).hexdigest()[:12],
+      "package", edmd.__file__)
+"""
+
+
+def print_versus(source, ns, rounds=3):
+    """This checkout's soft engine against checkout ``source``'s on one thread and all, in
+    alternating rounds: us per grain-step (best of the rounds) and whether both end in the
+    same state, to the last bit."""
+    from bench_engine import run_checkout
+    most = numba.config.NUMBA_NUM_THREADS
+    print(f"soft engine, the paper's cell without partitions, Grains.paper: this checkout against {source}")
+    print(f"{'N':>6} {'threads':>7} {'this [us]':>10} {'other [us]':>11} {'this/other':>10}  same state")
+    for n in ns:
+        steps = max(2000, int(6e7 / n))
+        for threads in (1, most):
+            best, states = [np.inf, np.inf], [set(), set()]
+            for _ in range(rounds):
+                for j, src in enumerate((None, source)):
+                    out = run_checkout(src, _SOFT_RATE, n, threads, steps)
+                    best[j] = min(best[j], float(out[out.index("us") + 1]))
+                    states[j].add(out[out.index("state") + 1])
+            print(f"{n:>6} {threads:>7} {best[0]:>10.4f} {best[1]:>11.4f} {best[0] / best[1]:>10.3f}  "
+                  f"{'yes' if states[0] == states[1] and len(states[0]) == 1 else 'NO'}", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--periods", type=float, default=0.2, help="periods of the soft engine")
@@ -110,7 +153,11 @@ def main():
                     help="the default threads against 1 and all, idle and beside a busy process")
     ap.add_argument("--layout", action="store_true",
                     help="grains in random order against sorted along the cell grid")
+    ap.add_argument("--versus", metavar="CHECKOUT", help="against another checkout of this project")
     args = ap.parse_args()
+    if args.versus:
+        print_versus(args.versus, args.n)
+        return
     if args.layout:
         print_layout(args.n)
         return

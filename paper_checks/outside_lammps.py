@@ -3,25 +3,44 @@
 Our ground experiments and rough-sphere results were checked only against our own soft
 engine, which shares our geometry and habits. Here LAMMPS (``pip install -e '.[lammps]'``)
 runs the same deck with our soft contact law mapped onto its granular models
-(:mod:`paper_checks._outside` says how, and what does not map exactly).
+(:mod:`paper_checks._outside` says how, and what does not map exactly). Four decks:
 
-The gas above a shaken floor: an :class:`edmd.ShakenBox` of 25 x 25 mm, 100 mm high, no
-partitions, 600 smooth grains (R 0.5 mm, eps 0.8, 0.4 of a monolayer), shaken at 40 Hz
-with Gamma = 4 and 8, in the box's frame (every wall at rest, the field -g + A omega^2
-sin(omega t)). Each code from the same initial states (seeds), 40 periods left out (the
-mean height settles in 20-40), then 80 sampled at 8 phases of every period: the mean
-height, the kinetic energy of a grain and the floor contacts per grain and period, and the
-height profile (0-40 mm).
+1. The gas above a shaken floor: an :class:`edmd.ShakenBox` of 25 x 25 mm, 100 mm high, no
+   partitions, 600 smooth grains (R 0.5 mm, eps 0.8, 0.4 of a monolayer), shaken at 40 Hz
+   with Gamma = 4 and 8, in the box's frame (every wall at rest, the field -g + A omega^2
+   sin(omega t)). Each code from the same initial states (seeds), 40 periods left out (the
+   mean height settles in 20-40), then 80 sampled at 8 phases of every period: the mean
+   height, the kinetic energy of a grain and the floor contacts per grain and period, and
+   the height profile (0-40 mm).
+2. Eggers' box (``ground_eggers``' at A = 1.25 mm, Gamma 8, with ``Grains.paper``): the flux
+   F(n), the grains leaving a compartment per period at filling n, from all grains falling
+   out of a full compartment (N = 200-1000) and from uniform starts (300, 500), 100 periods,
+   our event engine and LAMMPS; Eggers' F = a n^2 exp(-b n^2) fitted to each code's runs, a
+   and b with jackknife errors over the runs.
+3. The paper's cell at a gas N (600 grains, ``Grains.paper``): the kinetic energy of a grain
+   at the four phases of the pistons and the |z| profile, 30 periods after 10, our event
+   engine (4 seeds), our soft engine and LAMMPS (2 each).
+4. One compartment past the onset (soft_clusters' compartment, N = 800, twice the onset of
+   eps 0.85): D (the KS statistic of the heights), the |z| profile at each phase and the
+   kinetic energy, 40 periods after 20 (a cluster from period 10-20 on), the same seeds; and
+   LAMMPS with ``limit_damping`` (one seed), which zeroes an attractive normal force and so
+   the friction it caps: the one part of the contact law LAMMPS cannot map (it caps friction
+   with |F_n|, ours with max(F_n, 0)), measured by what zeroing the attractive end changes.
 
-Tolerances, written before the runs: every scalar as a mean over blocks of 20 periods of all
-seeds, its standard error from the blocks' spread, z = (ours - LAMMPS) / hypot(errors);
-PASS while |z| < 3.5 (the criterion of ``soft_gas``), for our soft engine (the same
-contact law: the codes differ in their integrators' details only) and for our event engine
-(hard spheres: the soft contact's finite stiffness may show; a failure is reported with its
-size, not loosened). The profile: chi2 of the bins' z per bin, PASS below 3.
+Partitions are 1 mm thick in every code where there are partitions (LAMMPS has no walls of
+zero thickness). Tolerances, written before the runs: every scalar as a mean over blocks of
+periods (20 in the gas and Eggers' box, 5 in the cell, 10 in the compartment) of all seeds,
+its standard error from the blocks' spread, z = (ours - LAMMPS) / hypot(errors); PASS while
+|z| < 3.5 (the criterion of ``soft_gas``; at four phases, at every phase), for our soft
+engine (the same contact law: the codes differ in their integrators' details only) and for
+our event engine (hard spheres: the soft contact's finite stiffness may show; a failure is
+reported with its size, not loosened). Profiles: chi2 of the bins' z per bin, PASS below 3.
+Eggers' a and b: z from the jackknife errors, |z| < 3.5.
 
-The quick mode (slow tier): 100 grains, Gamma = 8, one seed per code, 4 sampled periods
-after 4 of warm-up; without LAMMPS installed its rows say so (FAIL in the full mode).
+The quick mode (slow tier): the gas with 100 grains at Gamma = 8 (8 periods), Eggers' box with
+200 grains (12 periods), the cell and the compartment with 100 grains (3 periods), one seed
+per code; its comparisons inform (INFO); without LAMMPS installed its rows say so (FAIL in the
+full mode).
 """
 from __future__ import annotations
 

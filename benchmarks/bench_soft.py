@@ -162,7 +162,8 @@ def main():
         print_layout(args.n)
         return
     if args.loaded:
-        print_loaded([n for n in args.n if n >= 3000] or [4200], args.periods / 4)
+        from edmd.engines.soft.engine import PARALLEL_FROM
+        print_loaded([n for n in args.n if n >= PARALLEL_FROM] or [4200], args.periods / 4)
         return
     most = numba.config.NUMBA_NUM_THREADS
     print(f"soft engine on 1 and {most} threads (wall s per period, grain-steps/s), "

@@ -56,10 +56,12 @@ from . import kernel as k
 
 #: Default number of time steps per (pair) contact duration.
 STEPS_PER_CONTACT = 50
-#: Grains from which the engine uses all cores by default: a step's two parallel loops cost
-#: about 7 us each to start on the 2-core test machine; two threads ran 0.96-1.20 times as
-#: fast as one at N = 1000, 1.39-1.45 times at N = 4200 (``benchmarks/bench_soft.py``).
-PARALLEL_FROM = 3000
+#: Grains from which the engine uses all cores by default (each slice on one thread or on
+#: all, :class:`ThreadChoice`): on the 2-core test machine two threads ran 1.18-1.23 times as
+#: fast as one at N = 250, 1.37-1.38 at 500, 1.03-1.63 at 1000 and 1.9 at 3000 (25 Dec,
+#: ``benchmarks/bench_soft.py``; the spread is the shared machine's); a step's two parallel
+#: loops cost about 3 us each to start.
+PARALLEL_FROM = 1000
 #: Slices between two probes of the thread count not in use (:class:`ThreadChoice`), and the
 #: length of a probe in slices (a slice is SLICE_GRAIN_STEPS grain-steps: seconds; the first
 #: probes of both counts are short, so that a short run on a busy machine is not spent on

@@ -50,7 +50,7 @@ import math
 import numpy as np
 
 from ._common import PAPER_CELL, Check, Context, recorded, verdict
-from ._ground import flux_points, geometry
+from ._ground import SETTLE, flux_points, geometry
 from ._outside import BLOCK, HEIGHT_BINS, PHASES, available
 from ._records import spec
 from .soft_clusters import COMPARTMENT
@@ -70,28 +70,36 @@ Z_MAX, CHI2_MAX = 3.5, 3.0
 #: LAMMPS with ``limit_damping`` (an attractive normal force, and the friction it caps, set
 #: to zero): what the unmappable friction cap is worth, measured.
 CLIPPED = "lammps-clipped"
+#: Our event engine with the soft contact law's tangential restitution (its sticking limit,
+#: about 0: a viscous tangential force without a spring cannot give Grains.paper's beta0 =
+#: 0.35): what separates hard from soft rough grains, measured (added after the first full
+#: run, whose event engine was 6-12 % warmer than LAMMPS and our soft engine).
+STICKING = "event-sticking"
 #: The other decks, Grains.paper (rough, eps 0.85, mu 0.3), partitions 1 mm thick where there
 #: are partitions (LAMMPS has no walls of zero thickness). ``runs``: (N, start), the start
 #: ``uniform`` or ``full`` (all grains in the first compartment); ``seeds`` per code;
 #: ``block``: periods per block of the statistics.
 CELLS = {
     # Eggers' box of ground_eggers at A = 1.25 mm (Gamma 8): the flux F(n) over 100-1000 grains
-    # in a compartment, from the grains falling out of a full one and from uniform starts
+    # in a compartment, from the grains falling out of a full one and from uniform starts (the
+    # second seed and N = 700 added after the first full run, whose 7 runs left b +- 37 %)
     "eggers": {"geometry": geometry(2, 1.25e-3, partition_thickness=1e-3),
-               "runs": [(n, "full") for n in (200, 400, 600, 800, 1000)] + [(300, "uniform"), (500, "uniform")],
-               "seeds": {"event": 1, "lammps": 1}, "warmup": 0, "periods": 100, "block": 20},
+               "runs": [(n, "full") for n in (200, 400, 600, 800, 1000)]
+               + [(n, "uniform") for n in (300, 500, 700)],
+               "seeds": {"event": 2, "lammps": 2}, "warmup": 0, "periods": 100, "block": 20},
     # the paper's cell at a gas N (150 grains a compartment; the trap forms from about 2000)
     "cell": {"geometry": {**PAPER_CELL, "partition_thickness": 1e-3}, "runs": [(600, "uniform")],
-             "seeds": {"event": 4, "soft": 2, "lammps": 2}, "warmup": 10, "periods": 30, "block": 5},
+             "seeds": {"event": 4, "soft": 2, "lammps": 2, STICKING: 4}, "warmup": 10, "periods": 30, "block": 5},
     # one compartment past the onset (soft_clusters' compartment: N_c1 = 375 at eps 0.85), a
     # cluster from period 10-20 on
     "compartment": {"geometry": COMPARTMENT, "runs": [(800, "uniform")],
-                    "seeds": {"event": 4, "soft": 2, "lammps": 2, CLIPPED: 1}, "warmup": 20, "periods": 40,
+                    "seeds": {"event": 4, "soft": 2, "lammps": 2, CLIPPED: 1, STICKING: 4}, "warmup": 20,
+                    "periods": 40,
                     "block": 10},
 }
 QUICK_CELLS = {
     "eggers": {**CELLS["eggers"], "runs": [(200, "full"), (200, "uniform")], "periods": 12, "block": 4},
-    "cell": {**CELLS["cell"], "runs": [(100, "uniform")], "seeds": {"event": 1, "soft": 1, "lammps": 1},
+    "cell": {**CELLS["cell"], "runs": [(100, "uniform")], "seeds": {"event": 1, "soft": 1, "lammps": 1, STICKING: 1},
              "warmup": 1, "periods": 2, "block": 1},
     "compartment": {**CELLS["compartment"], "runs": [(100, "uniform")], "seeds": {"event": 1, "lammps": 1},
                     "warmup": 1, "periods": 2, "block": 1},
@@ -116,9 +124,27 @@ def gas_plan(ctx: Context) -> list:
             for gamma in q["gammas"] for e in engines for s in range(1, q["seeds"][e] + 1)]
 
 
-def _code(engine: str) -> dict:
-    """A code's run parameters: ``engine`` and, for LAMMPS' clipped contacts, ``clip``."""
-    return {"engine": "lammps", "clip": True} if engine == CLIPPED else {"engine": engine}
+def _code(engine: str, params: dict) -> dict:
+    """A code's run parameters: ``engine`` and, for LAMMPS' clipped contacts, ``clip``; for
+    the sticking event engine, the soft law's tangential restitution of these grains here."""
+    if engine == CLIPPED:
+        return {"engine": "lammps", "clip": True}
+    if engine == STICKING:
+        return {"engine": "event", "tangential_restitution": sticking_beta0(params)}
+    return {"engine": engine}
+
+
+def sticking_beta0(params: dict) -> float:
+    """The sticking limit of the soft engine's pair contacts (its largest tangential
+    restitution) for the grains and container of run parameters ``params``."""
+    import edmd
+    from edmd.engines.soft.engine import SoftEngine
+    from edmd.simulation import split_parameters
+    container, grains, *_ = split_parameters({k: v for k, v in params.items() if k != "fillings"})
+    one = edmd.Grains(**{**{f: getattr(grains, f) for f in ("radius", "restitution", "wall_restitution", "friction",
+                                                               "tangential_restitution", "density")}, "n_grains": 1})
+    probe = SoftEngine(container, one, np.array([[5e-3, 5e-3, 0.0]]), np.zeros((1, 3)))
+    return round(float(probe.sticking_restitution[0]), 9)
 
 
 def cell_plan(ctx: Context) -> list:
@@ -131,7 +157,8 @@ def cell_plan(ctx: Context) -> list:
                 if e != "event" and not available():
                     continue
                 for s in range(1, seeds + 1):
-                    params = {**ctx.parameters(setup["geometry"], n), **fill, **_code(e), "warmup": setup["warmup"]}
+                    base = ctx.parameters(setup["geometry"], n)
+                    params = {**base, **fill, **_code(e, base), "warmup": setup["warmup"]}
                     length = setup["warmup"] + setup["periods"]
                     out.append((part, n, start, e, s, spec("cell_sample", params, s, length)))
     return out
@@ -265,52 +292,88 @@ def cell_blocks(records, block: int) -> dict:
     return res
 
 
+def _flux_runs(records) -> list[dict]:
+    """The fillings and transitions of ``cell_sample`` records, as ground_eggers' runs."""
+    return [{"fillings": np.asarray(r["fillings"], np.int64), "transitions": np.asarray(r["transitions"], np.int64)}
+            for r in records]
+
+
+def _fit(runs):
+    import reduced
+    return reduced.fit_eggers_flux(*flux_points(runs, width=20))
+
+
+def _jackknife(values) -> np.ndarray:
+    """The jackknife standard error of leave-one-out estimates ``values`` (R, ...)."""
+    v = np.asarray(values, float)
+    r = len(v)
+    return np.sqrt((r - 1) / r * np.sum((v - v.mean(axis=0)) ** 2, axis=0))
+
+
 def eggers_flux(records) -> dict:
     """Eggers' F = a n^2 exp(-b n^2) fitted to the outflow of ``records`` (runs pooled as in
     ground_eggers: 20 grains a bin, each run's first periods left out), with the errors of a
     and b from a jackknife over the runs (periods are correlated: the fit's own errors are
     too small); ``points`` (n, <X_n>, error) and ``F``."""
-    import reduced
-    runs = [{"fillings": np.asarray(r["fillings"], np.int64), "transitions": np.asarray(r["transitions"], np.int64)}
-            for r in records]
-
-    def fit(rs):
-        return reduced.fit_eggers_flux(*flux_points(rs, width=20))
-    F = fit(runs)
+    runs = _flux_runs(records)
+    F = _fit(runs)
     out = {"points": flux_points(runs, width=20), "F": F, "a": F.a, "b": F.b, "runs": len(runs),
            "err_a": math.nan, "err_b": math.nan}
     if len(runs) > 2:
-        jack = np.array([(f.a, f.b) for f in (fit(runs[:i] + runs[i + 1:]) for i in range(len(runs)))])
-        r = len(runs)
-        out["err_a"], out["err_b"] = np.sqrt((r - 1) / r * np.sum((jack - jack.mean(axis=0)) ** 2, axis=0))
+        out["err_a"], out["err_b"] = _jackknife([(f.a, f.b) for f in (_fit(runs[:i] + runs[i + 1:])
+                                                                     for i in range(len(runs)))])
     return out
 
 
 def eggers_rows(found, quick: bool) -> tuple[list[Check], dict]:
-    """Eggers' box: each code's F(n) and its b and a, our event engine against LAMMPS."""
+    """Eggers' box: each code's F(n) and its b and a, our event engine against LAMMPS; b's
+    difference with the paired jackknife, and <X_n> bin by bin."""
+    from .cluster_measures import matched_outflow, outflow_statistics
+    by = {e: {(n, start, s): rec for n, start, ee, s, rec in found if ee == e} for e in ("event", "lammps")}
     rows, fits = [], {}
-    for e in ("event", "lammps"):
-        recs = [rec for _n, _start, ee, _s, rec in found if ee == e]
+    for e, recs in by.items():
         if recs:
             try:
-                fits[e] = eggers_flux(recs)
+                fits[e] = eggers_flux(list(recs.values()))
             except (ValueError, RuntimeError) as exc:
                 rows.append(Check("outside_lammps", f"Eggers' box: fit of F from the {e} runs",
                                   f"{type(exc).__name__}: {exc}", "converges", "-", "INFO" if quick else "FAIL"))
-    if {"event", "lammps"} <= set(fits):
-        ours, ref = fits["event"], fits["lammps"]
-        for key, label, unit in (("b", "b", 1e5), ("a", "a", 1e4)):
-            za = (ours[key] - ref[key]) / math.hypot(ours[f"err_{key}"], ref[f"err_{key}"])
-            rows.append(Check("outside_lammps", f"Eggers' box (A = 1.25 mm, 1 mm partition): {label} of F = a n^2 "
-                              f"exp(-b n^2), our event engine against LAMMPS [1e-{'5' if key == 'b' else '4'}]",
-                              round(ours[key] * unit, 4), round(ref[key] * unit, 4), f"|z| < {Z_MAX}",
-                              verdict(abs(za) < Z_MAX) if math.isfinite(za) else "INFO",
-                              note=f"z = {za:+.2f}; {100 * (ours[key] / ref[key] - 1):+.2f} %; jackknife errors "
-                              f"+- {ours[f'err_{key}'] * unit:.2g} and {ref[f'err_{key}'] * unit:.2g} over "
-                              f"{ours['runs']} and {ref['runs']} runs"))
-        rows.append(Check("outside_lammps", "Eggers' box: the flux model's pitchfork N_c = 2 / sqrt(b), our "
-                          "event engine against LAMMPS [grains]", round(ours["F"].pitchfork_n, 1),
-                          round(ref["F"].pitchfork_n, 1), "follows b", "INFO"))
+    if not {"event", "lammps"} <= set(fits):
+        return rows, fits
+    ours, ref = fits["event"], fits["lammps"]
+    for key, label, unit in (("b", "b", 1e5), ("a", "a", 1e4)):
+        za = (ours[key] - ref[key]) / math.hypot(ours[f"err_{key}"], ref[f"err_{key}"])
+        rows.append(Check("outside_lammps", f"Eggers' box (A = 1.25 mm, 1 mm partition): {label} of F = a n^2 "
+                          f"exp(-b n^2), our event engine against LAMMPS [1e-{'5' if key == 'b' else '4'}]",
+                          round(ours[key] * unit, 4), round(ref[key] * unit, 4), f"|z| < {Z_MAX}",
+                          verdict(abs(za) < Z_MAX) if math.isfinite(za) else "INFO",
+                          note=f"z = {za:+.2f}; {100 * (ours[key] / ref[key] - 1):+.2f} %; jackknife errors "
+                          f"+- {ours[f'err_{key}'] * unit:.2g} and {ref[f'err_{key}'] * unit:.2g} over "
+                          f"{ours['runs']} and {ref['runs']} runs"))
+    keys = sorted(set(by["event"]) & set(by["lammps"]))
+    if len(keys) > 2:
+        # each code's error is mostly the spread of the runs' fillings, which both codes share
+        # (the same starts): the difference's own error leaves the same run out of both
+        runs = {e: _flux_runs([by[e][k] for k in keys]) for e in by}
+        diffs = [_fit(runs["event"][:i] + runs["event"][i + 1:]).b - _fit(runs["lammps"][:i] + runs["lammps"][i + 1:]).b
+                 for i in range(len(keys))]
+        err = float(_jackknife(diffs))
+        z = (ours["b"] - ref["b"]) / err if err > 0 else math.nan
+        rows.append(Check("outside_lammps", "Eggers' box: b, our event engine minus LAMMPS, with the paired "
+                          "jackknife [1e-5]", round((ours["b"] - ref["b"]) * 1e5, 4), 0.0, f"|z| < {Z_MAX}",
+                          verdict(abs(z) < Z_MAX) if math.isfinite(z) else "INFO",
+                          note=f"z = {z:+.2f}; +- {err * 1e5:.2g} (the same run left out of both codes, "
+                          f"{len(keys)} runs; added after the first full run)"))
+        stats = {e: outflow_statistics([by[e][k] for k in keys], skip=SETTLE) for e in by}
+        bins = matched_outflow(stats["event"], stats["lammps"], width=20)
+        z2 = [(ma - mb) ** 2 / (ea ** 2 + eb ** 2) for ma, ea, mb, eb, _ca, _cb in bins.values() if ea > 0 and eb > 0]
+        rows.append(Check("outside_lammps", "Eggers' box: <X_n> bin by bin, our event engine against LAMMPS "
+                          "(chi2 per bin)", round(float(np.mean(z2)), 3) if z2 else math.nan, 1.0,
+                          "info (errors from the scatter of single periods: correlated periods make it larger)",
+                          "INFO", note=f"{len(z2)} bins of 20 grains, the same fillings in both"))
+    rows.append(Check("outside_lammps", "Eggers' box: the flux model's pitchfork N_c = 2 / sqrt(b), our "
+                      "event engine against LAMMPS [grains]", round(ours["F"].pitchfork_n, 1),
+                      round(ref["F"].pitchfork_n, 1), "follows b", "INFO"))
     return rows, fits
 
 
@@ -324,24 +387,29 @@ def cell_rows(found, setup: dict, part: str, label: str) -> tuple[list[Check], d
     ref, rows = measured.get("lammps"), []
     if ref is None:
         return rows, measured
-    for e in ("soft", "event", CLIPPED):
+    for e in ("soft", "event", STICKING, CLIPPED):
         ours = measured.get(e)
         if ours is None or not len(ours["ke"]):
             continue
-        who = "LAMMPS with clipped contacts" if e == CLIPPED else f"our {e} engine"
-        rows.append(compared_phases(f"{label}: kinetic energy of a grain at four phases, {who} against LAMMPS [nJ]",
-                                    ours["ke"], ref["ke"], 1e9))
-        rows.append(profile_row(f"{label}: |z| profile over the four phases, {who} against LAMMPS (chi2 per bin)",
-                                ours["profile"], ref["profile"], "1 mm"))
+        who = {CLIPPED: "LAMMPS with clipped contacts", STICKING: "our event engine with the soft law's "
+               "beta0"}.get(e, f"our {e} engine")
+        mine = [compared_phases(f"{label}: kinetic energy of a grain at four phases, {who} against LAMMPS [nJ]",
+                                ours["ke"], ref["ke"], 1e9),
+                profile_row(f"{label}: |z| profile over the four phases, {who} against LAMMPS (chi2 per bin)",
+                            ours["profile"], ref["profile"], "1 mm")]
         if part == "compartment":
-            rows.append(compared(f"{label}: D (KS statistic of the heights), {who} against LAMMPS",
+            mine.append(compared(f"{label}: D (KS statistic of the heights), {who} against LAMMPS",
                                  ours["D"], ref["D"]))
             chi = [profile_chi2(ours["phase_profile"][q], ref["phase_profile"][q])[0] for q in range(4)]
-            rows.append(Check("outside_lammps", f"{label}: |z| profile at each of four phases, {who} against "
+            mine.append(Check("outside_lammps", f"{label}: |z| profile at each of four phases, {who} against "
                               "LAMMPS (largest chi2 per bin)", round(max(chi), 3), 1.0, f"< {CHI2_MAX}",
                               verdict(max(chi) < CHI2_MAX) if all(map(math.isfinite, chi)) else "INFO",
                               note="chi2 per bin " + ", ".join(f"{c:.2f}" for c in chi)
                               + " at phases 0, 1/4, 1/2, 3/4"))
+        if e == CLIPPED:          # not a comparison of codes: what the attractive end is worth
+            mine = [dataclasses.replace(r, status="INFO", note=r.note + "; a measured effect of the "
+                                        "contacts' attractive end, not a code comparison") for r in mine]
+        rows += mine
     return rows, measured
 
 
@@ -398,7 +466,8 @@ def plot(measured):
     return fig
 
 
-STYLE = {"event": ("k", "-"), "soft": ("C0", "--"), "lammps": ("C3", ":"), CLIPPED: ("C2", "-.")}
+STYLE = {"event": ("k", "-"), "soft": ("C0", "--"), "lammps": ("C3", ":"), CLIPPED: ("C2", "-."),
+         STICKING: ("0.55", (0, (5, 1)))}
 
 
 def plot_cells(fits: dict, parts: dict):

@@ -98,7 +98,8 @@ CELLS = {
                     "block": 10},
 }
 QUICK_CELLS = {
-    "eggers": {**CELLS["eggers"], "runs": [(200, "full"), (200, "uniform")], "periods": 12, "block": 4},
+    "eggers": {**CELLS["eggers"], "runs": [(200, "full"), (200, "uniform")], "seeds": {"event": 1, "lammps": 1},
+               "periods": 12, "block": 4},
     "cell": {**CELLS["cell"], "runs": [(100, "uniform")], "seeds": {"event": 1, "soft": 1, "lammps": 1, STICKING: 1},
              "warmup": 1, "periods": 2, "block": 1},
     "compartment": {**CELLS["compartment"], "runs": [(100, "uniform")], "seeds": {"event": 1, "lammps": 1},

@@ -32,6 +32,7 @@ LINES = {
     "a granular clock": r"ground_clock \| (f = 3[05] Hz: period|Hopf point of the measured)",
     "Fig. 4's pairs": r"fig4_pairs \| (N = [34]200: diagonal pairs among the two-trap finals|memory)",
     "an outside code": r"outside_lammps \| Gamma = [48]: (mean height|kinetic energy|floor contacts)",
+    "LAMMPS on rough grains": r"outside_lammps \| (the paper's cell|one compartment)",
 }
 
 

@@ -17,13 +17,16 @@ built for the run and read, so that the mapping has one source):
 - the time step: the soft engine's, rounded down so that a sampling interval is a whole
   number of steps; velocity Verlet (``fix nve/sphere``) in both;
 - a :class:`edmd.ShakenBox` in its own frame: every wall at rest, the field ``-g + A omega^2
-  sin(omega t)`` along z as a ``fix gravity`` with a time-dependent magnitude.
+  sin(omega t)`` along z as a ``fix gravity`` with a time-dependent magnitude; a
+  :class:`edmd.SpaceGrainsCell`'s pistons as wiggling walls (:func:`cell_commands`);
+  partitions with a thickness as region blocks.
 
 The shaken gas is sampled alike in every code (:class:`GasSampler`): at PHASES phases of
 every period the heights (a profile) and the kinetic energy, and the contacts with the floor
 between samples (the event engine's TC chatter on the floor counted as one contact, as the
 soft models have it; LAMMPS' contact flags read every :data:`CONTACT_STRIDE` steps, a tenth
-of a wall contact or less).
+of a wall contact or less). Cells and Eggers' box are sampled alike by :func:`sample_cell`,
+LAMMPS seen through :class:`LammpsRun` as our engines are through a Simulation.
 """
 from __future__ import annotations
 

@@ -75,6 +75,10 @@ CLIPPED = "lammps-clipped"
 #: 0.35): what separates hard from soft rough grains, measured (added after the first full
 #: run, whose event engine was 6-12 % warmer than LAMMPS and our soft engine).
 STICKING = "event-sticking"
+#: Each code's line in the figures (in this order) and its label.
+STYLE = {"lammps": ("C3", ":"), "soft": ("C0", "--"), "event": ("k", "-"), STICKING: ("0.55", (0, (5, 1))),
+         CLIPPED: ("C2", "-.")}
+LABEL = {STICKING: "event, the soft law's beta0", CLIPPED: "LAMMPS, attractive end clipped"}
 #: The other decks, Grains.paper (rough, eps 0.85, mu 0.3), partitions 1 mm thick where there
 #: are partitions (LAMMPS has no walls of zero thickness). ``runs``: (N, start), the start
 #: ``uniform`` or ``full`` (all grains in the first compartment); ``seeds`` per code;
@@ -383,8 +387,9 @@ def cell_rows(found, setup: dict, part: str, label: str) -> tuple[list[Check], d
     energy at the four phases, |z| profile (and in the compartment D and the profile at each
     phase) against LAMMPS; the clipped LAMMPS against LAMMPS. ``setup``: the part's entry of
     CELLS (or QUICK_CELLS)."""
+    codes = {ee for _n, _st, ee, _s, _r in found}
     measured = {e: cell_blocks([rec for _n, _st, ee, _s, rec in found if ee == e], setup["block"])
-                for e in {ee for _n, _st, ee, _s, _r in found}}
+                for e in STYLE if e in codes}
     ref, rows = measured.get("lammps"), []
     if ref is None:
         return rows, measured
@@ -467,9 +472,6 @@ def plot(measured):
     return fig
 
 
-STYLE = {"event": ("k", "-"), "soft": ("C0", "--"), "lammps": ("C3", ":"), CLIPPED: ("C2", "-."),
-         STICKING: ("0.55", (0, (5, 1)))}
-
 
 def plot_cells(fits: dict, parts: dict):
     """Eggers' F(n) from both codes with their fits; the paper's cell's kinetic energy at the
@@ -494,7 +496,7 @@ def plot_cells(fits: dict, parts: dict):
                 c, ls = STYLE[e]
                 err = b["ke"].std(axis=0, ddof=1) / np.sqrt(len(b["ke"])) if len(b["ke"]) > 1 else None
                 ax.errorbar(phases, 1e9 * b["ke"].mean(axis=0), None if err is None else 1e9 * err, color=c, ls=ls,
-                            marker="o", ms=3, capsize=2, label=e)
+                            marker="o", ms=3, capsize=2, label=LABEL.get(e, e))
         ax.set(xlabel="phase of the pistons [periods]", ylabel="kinetic energy of a grain [nJ]", title=title)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize="x-small")
@@ -502,7 +504,8 @@ def plot_cells(fits: dict, parts: dict):
         for e, b in m.items():
             if len(b["profile"]):
                 c, ls = STYLE[e]
-                ax.plot(np.arange(b["profile"].shape[1]) + 0.5, b["profile"].mean(axis=0), color=c, ls=ls, label=e)
+                ax.plot(np.arange(b["profile"].shape[1]) + 0.5, b["profile"].mean(axis=0), color=c, ls=ls,
+                        label=LABEL.get(e, e))
         ax.set(xlabel="|z| from the mid-plane [mm]", ylabel="share of the grains per mm", title=title)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize="x-small")
@@ -513,7 +516,8 @@ def plot_cells(fits: dict, parts: dict):
                     c, ls = STYLE[e]
                     ax.plot(np.arange(b["phase_profile"].shape[2]) + 0.5, b["phase_profile"][q].mean(axis=0),
                             color=c, ls=ls, alpha=1.0 if q == qs[0] else 0.5,
-                            label=f"{e}, phase {q}/4" if e in ("event", "lammps") or q == qs[0] else None)
+                            label=f"{LABEL.get(e, e)}, phase {q}/4" if e in ("event", "lammps") or q == qs[0]
+                            else None)
         ax.set(xlabel="|z| from the mid-plane [mm]", ylabel="share of the grains per mm",
                title=f"one compartment, cluster: phases {qs[0]}/4 (dark) and {qs[1]}/4 (light)")
         if ax.get_legend_handles_labels()[0]:

@@ -33,6 +33,7 @@ LINES = {
     "Fig. 4's pairs": r"fig4_pairs \| (N = [34]200: diagonal pairs among the two-trap finals|memory)",
     "an outside code": r"outside_lammps \| Gamma = [48]: (mean height|kinetic energy|floor contacts)",
     "LAMMPS on rough grains": r"outside_lammps \| (the paper's cell|one compartment)",
+    "LAMMPS on Eggers' box": r"outside_lammps \| Eggers' box",
 }
 
 

@@ -256,7 +256,11 @@ def test_diagram_shares_act_or_are_refused(tmp_path):
         cli("diagram", "--flux", "n*exp(-n/900)", "--n-range", "1,8000", *args,
             "--out", tmp_path / f"d{k}.npz")
         d = reduced.BifurcationDiagram.load(tmp_path / f"d{k}.npz")
-        eigenvalues.append(np.concatenate([b.eigenvalues[:3].ravel() for b in d.branches]))
+        # the branches as a set: which of two branches leaving a branch point is followed first
+        # may change with the last bits of C (0.46 and 1 - 2 x 0.46 against the paper's matrix)
+        branches = sorted(d.branches, key=lambda b: (len(b.n_total), round(float(b.n_total[0]), 3),
+                                                     round(float(b.n_total[-1]), 3)))
+        eigenvalues.append(np.concatenate([b.eigenvalues[:3].ravel() for b in branches]))
     for k in (1, 2):
         assert not np.allclose(eigenvalues[k], eigenvalues[0])
     np.testing.assert_allclose(eigenvalues[3], eigenvalues[0], atol=1e-4)  # 0.46 fixes 0.08

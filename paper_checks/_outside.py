@@ -328,7 +328,8 @@ def _codes(run, log: bool = False):
     """What a run of every code shares: (engine name, warm-up periods, sampled periods, the
     event engine's Simulation from the seed's initial state (its events logged if ``log``), a
     function making our soft engine's Simulation from that state, the LAMMPS contact law (with
-    ``clip``, a run parameter, as :func:`_model` has it), the soft engine).
+    ``clip``, a run parameter, as :func:`_model` has it; ``finer``, another, divides its step),
+    the soft engine).
     The soft engine and LAMMPS take the soft engine's contact law (at IMPACT_SPEED in a
     shaken box, at the container's default in a cell) and its time step made a sampled one."""
     import edmd
@@ -336,12 +337,13 @@ def _codes(run, log: bool = False):
     from edmd.simulation import split_parameters
     params = dict(run.params)
     engine, warmup, clip = params.pop("engine", "event"), params.pop("warmup"), params.pop("clip", False)
+    finer = params.pop("finer", 1)                 # LAMMPS on a step this many times shorter
     container, grains, _e, _o, fillings = split_parameters(params)
     options = {"log_size": 40 * grains.n_grains * run.n_periods} if log else None
     start = edmd.Simulation(container, grains, seed=run.seed, fillings=fillings, engine_options=options)
     impact = IMPACT_SPEED if isinstance(container, edmd.ShakenBox) else None
     soft = SoftEngine(container, grains, start.positions, start.velocities, impact_speed=impact, threads=1)
-    law = {**contact_law(soft), "dt": sampled_step(container.period, soft.time_step)[0], "clip": clip}
+    law = {**contact_law(soft), "dt": sampled_step(container.period, soft.time_step / finer)[0], "clip": clip}
 
     def ours_soft():
         return edmd.Simulation(container, grains, engine="soft", positions=start.positions,

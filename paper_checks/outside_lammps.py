@@ -75,10 +75,15 @@ CLIPPED = "lammps-clipped"
 #: 0.35): what separates hard from soft rough grains, measured (added after the first full
 #: run, whose event engine was 6-12 % warmer than LAMMPS and our soft engine).
 STICKING = "event-sticking"
+#: LAMMPS on half the time step: what its first-order restitution error (0.697 for 0.7 at our
+#: step) is worth in the cell's gas (added after the full run, whose soft engine sat 2-3 %
+#: above LAMMPS at every phase, each within its error).
+FINE = "lammps-fine"
 #: Each code's line in the figures (in this order) and its label.
 STYLE = {"lammps": ("C3", ":"), "soft": ("C0", "--"), "event": ("k", "-"), STICKING: ("0.55", (0, (5, 1))),
-         CLIPPED: ("C2", "-.")}
-LABEL = {STICKING: "event, the soft law's beta0", CLIPPED: "LAMMPS, attractive end clipped"}
+         CLIPPED: ("C2", "-."), FINE: ("C1", ":")}
+LABEL = {STICKING: "event, the soft law's beta0", CLIPPED: "LAMMPS, attractive end clipped",
+         FINE: "LAMMPS, half the step"}
 #: The other decks, Grains.paper (rough, eps 0.85, mu 0.3), partitions 1 mm thick where there
 #: are partitions (LAMMPS has no walls of zero thickness). ``runs``: (N, start), the start
 #: ``uniform`` or ``full`` (all grains in the first compartment); ``seeds`` per code;
@@ -93,7 +98,8 @@ CELLS = {
                "seeds": {"event": 2, "lammps": 2}, "warmup": 0, "periods": 100, "block": 20},
     # the paper's cell at a gas N (150 grains a compartment; the trap forms from about 2000)
     "cell": {"geometry": {**PAPER_CELL, "partition_thickness": 1e-3}, "runs": [(600, "uniform")],
-             "seeds": {"event": 4, "soft": 2, "lammps": 2, STICKING: 4}, "warmup": 10, "periods": 30, "block": 5},
+             "seeds": {"event": 4, "soft": 2, "lammps": 2, STICKING: 4, FINE: 2}, "warmup": 10, "periods": 30,
+             "block": 5},
     # one compartment past the onset (soft_clusters' compartment: N_c1 = 375 at eps 0.85), a
     # cluster from period 10-20 on
     "compartment": {"geometry": COMPARTMENT, "runs": [(800, "uniform")],
@@ -134,6 +140,8 @@ def _code(engine: str, params: dict) -> dict:
     the sticking event engine, the soft law's tangential restitution of these grains here."""
     if engine == CLIPPED:
         return {"engine": "lammps", "clip": True}
+    if engine == FINE:
+        return {"engine": "lammps", "finer": 2}
     if engine == STICKING:
         return {"engine": "event", "tangential_restitution": sticking_beta0(params)}
     return {"engine": engine}
@@ -393,12 +401,12 @@ def cell_rows(found, setup: dict, part: str, label: str) -> tuple[list[Check], d
     ref, rows = measured.get("lammps"), []
     if ref is None:
         return rows, measured
-    for e in ("soft", "event", STICKING, CLIPPED):
+    for e in ("soft", "event", STICKING, CLIPPED, FINE):
         ours = measured.get(e)
         if ours is None or not len(ours["ke"]):
             continue
         who = {CLIPPED: "LAMMPS with clipped contacts", STICKING: "our event engine with the soft law's "
-               "beta0"}.get(e, f"our {e} engine")
+               "beta0", FINE: "LAMMPS on half the step"}.get(e, f"our {e} engine")
         mine = [compared_phases(f"{label}: kinetic energy of a grain at four phases, {who} against LAMMPS [nJ]",
                                 ours["ke"], ref["ke"], 1e9),
                 profile_row(f"{label}: |z| profile over the four phases, {who} against LAMMPS (chi2 per bin)",
@@ -412,9 +420,10 @@ def cell_rows(found, setup: dict, part: str, label: str) -> tuple[list[Check], d
                               verdict(max(chi) < CHI2_MAX) if all(map(math.isfinite, chi)) else "INFO",
                               note="chi2 per bin " + ", ".join(f"{c:.2f}" for c in chi)
                               + " at phases 0, 1/4, 1/2, 3/4"))
-        if e == CLIPPED:          # not a comparison of codes: what the attractive end is worth
-            mine = [dataclasses.replace(r, status="INFO", note=r.note + "; a measured effect of the "
-                                        "contacts' attractive end, not a code comparison") for r in mine]
+        if e in (CLIPPED, FINE):    # not a comparison of codes: what the attractive end, the step is worth
+            what = "the contacts' attractive end" if e == CLIPPED else "LAMMPS' step"
+            mine = [dataclasses.replace(r, status="INFO", note=r.note + f"; a measured effect of {what}, not a "
+                                        "code comparison") for r in mine]
         rows += mine
     return rows, measured
 

@@ -149,15 +149,13 @@ def _code(engine: str, params: dict) -> dict:
 
 def sticking_beta0(params: dict) -> float:
     """The sticking limit of the soft engine's pair contacts (its largest tangential
-    restitution) for the grains and container of run parameters ``params``."""
-    import edmd
-    from edmd.engines.soft.engine import SoftEngine
+    restitution, :func:`paper_checks.soft_gas.sticking_beta0`) for the grains and container
+    of run parameters ``params``."""
     from edmd.simulation import split_parameters
+
+    from .soft_gas import sticking_beta0 as soft_sticking
     container, grains, *_ = split_parameters({k: v for k, v in params.items() if k != "fillings"})
-    one = edmd.Grains(**{**{f: getattr(grains, f) for f in ("radius", "restitution", "wall_restitution", "friction",
-                                                               "tangential_restitution", "density")}, "n_grains": 1})
-    probe = SoftEngine(container, one, np.array([[5e-3, 5e-3, 0.0]]), np.zeros((1, 3)))
-    return round(float(probe.sticking_restitution[0]), 9)
+    return round(soft_sticking(grains.friction, grains, container), 9)
 
 
 def cell_plan(ctx: Context) -> list:
@@ -327,14 +325,14 @@ def eggers_flux(records) -> dict:
     """Eggers' F = a n^2 exp(-b n^2) fitted to the outflow of ``records`` (runs pooled as in
     ground_eggers: 20 grains a bin, each run's first periods left out), with the errors of a
     and b from a jackknife over the runs (periods are correlated: the fit's own errors are
-    too small); ``points`` (n, <X_n>, error) and ``F``."""
+    too small); ``points`` (n, <X_n>, error), ``F`` and the leave-one-out fits' (a, b), ``loo``."""
     runs = _flux_runs(records)
     F = _fit(runs)
     out = {"points": flux_points(runs, width=20), "F": F, "a": F.a, "b": F.b, "runs": len(runs),
            "err_a": math.nan, "err_b": math.nan}
     if len(runs) > 2:
-        out["err_a"], out["err_b"] = _jackknife([(f.a, f.b) for f in (_fit(runs[:i] + runs[i + 1:])
-                                                                     for i in range(len(runs)))])
+        out["loo"] = np.array([(f.a, f.b) for f in (_fit(runs[:i] + runs[i + 1:]) for i in range(len(runs)))])
+        out["err_a"], out["err_b"] = _jackknife(out["loo"])
     return out
 
 
@@ -347,7 +345,7 @@ def eggers_rows(found, quick: bool) -> tuple[list[Check], dict]:
     for e, recs in by.items():
         if recs:
             try:
-                fits[e] = eggers_flux(list(recs.values()))
+                fits[e] = eggers_flux([recs[k] for k in sorted(recs)])
             except (ValueError, RuntimeError) as exc:
                 rows.append(Check("outside_lammps", f"Eggers' box: fit of F from the {e} runs",
                                   f"{type(exc).__name__}: {exc}", "converges", "-", "INFO" if quick else "FAIL"))
@@ -363,14 +361,11 @@ def eggers_rows(found, quick: bool) -> tuple[list[Check], dict]:
                           note=f"z = {za:+.2f}; {100 * (ours[key] / ref[key] - 1):+.2f} %; jackknife errors "
                           f"+- {ours[f'err_{key}'] * unit:.2g} and {ref[f'err_{key}'] * unit:.2g} over "
                           f"{ours['runs']} and {ref['runs']} runs"))
-    keys = sorted(set(by["event"]) & set(by["lammps"]))
-    if len(keys) > 2:
+    keys = sorted(by["event"])
+    if keys == sorted(by["lammps"]) and "loo" in ours:
         # each code's error is mostly the spread of the runs' fillings, which both codes share
         # (the same starts): the difference's own error leaves the same run out of both
-        runs = {e: _flux_runs([by[e][k] for k in keys]) for e in by}
-        diffs = [_fit(runs["event"][:i] + runs["event"][i + 1:]).b - _fit(runs["lammps"][:i] + runs["lammps"][i + 1:]).b
-                 for i in range(len(keys))]
-        err = float(_jackknife(diffs))
+        err = float(_jackknife(ours["loo"][:, 1] - ref["loo"][:, 1]))
         z = (ours["b"] - ref["b"]) / err if err > 0 else math.nan
         rows.append(Check("outside_lammps", "Eggers' box: b, our event engine minus LAMMPS, with the paired "
                           "jackknife [1e-5]", round((ours["b"] - ref["b"]) * 1e5, 4), 0.0, f"|z| < {Z_MAX}",

@@ -52,12 +52,17 @@ OBSERVABLES = ("T", "piston", "pairs", "flux")
 Z_MAX = 3.5
 
 
-def sticking_beta0(friction: float) -> float:
+def sticking_beta0(friction: float, grains=None, container=None) -> float:
     """The tangential restitution of the soft contact's sticking limit (its Eq. 3 with k_t)
-    for grain pairs: what the event engine is given to compare with the soft one."""
+    for grain pairs of ``grains`` (default: ``edmd.Grains`` with this ``friction``) in
+    ``container`` (default: the paper's cell): what the event engine is given to compare with
+    the soft one."""
+    import dataclasses
+
     import edmd
     from edmd.engines.soft.engine import SoftEngine
-    probe = SoftEngine(edmd.SpaceGrainsCell(), edmd.Grains(n_grains=1, friction=friction),
+    one = edmd.Grains(n_grains=1, friction=friction) if grains is None else dataclasses.replace(grains, n_grains=1)
+    probe = SoftEngine(edmd.SpaceGrainsCell() if container is None else container, one,
                        [[5e-3, 5e-3, 0.0]], [[0.0, 0.0, 0.0]])
     return float(probe.sticking_restitution[0])
 

@@ -493,7 +493,7 @@ def advance(t_start, h, s_begin, s_end, pos, vel, omega, acc, alpha, acc_new, al
     Returns (status, next step): STATUS_OVERFLOW when the pair arrays are too small (grow them
     and call again from the returned step, which has not been taken).
 
-    Two parallel loops a step (starting one costs about a microsecond): the pairs, then one
+    Two parallel loops a step (starting one with these arrays costs about 3 us): the pairs, then one
     pass over the grains that adds up each grain's force, kicks it and drifts it into the
     next step.
     """

@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import signal
 import sys
+import threading
 import time as _time
 import warnings
 
@@ -381,30 +383,64 @@ class Simulation:
                                    checkpoint_every, snapshot_every, every_period=n_periods is not None)
             recording.start(record)
         bar = _progress_bar(progress, record.rows - 1, record.first)
-        watch = _CostWatch(self, t_end)
-        for s, t in enumerate(samples):
-            self.engine.watch = watch        # (a checkpoint rebuilds the engine)
-            self.engine.advance(t)
-            self.engine.watch = None
-            watch(t, period_done=True)
-            record.take()
-            if recording is not None:
-                recording.at_period(record, t, last=s + 1 == len(samples))
-            if bar is not None:
-                bar.set_postfix(events_per_s=f"{record.events_per_s():.3g}")
-                bar.update()
-            if callback is not None:
-                callback(self, s + 1)
-        if self.time < t_end:
-            self.engine.watch = watch
-            self.engine.advance(t_end)
-            self.engine.watch = None
+        cost = _CostWatch(self, t_end)
+        with _CtrlC() as ctrl_c:
+            def watch(t):                    # between two engine slices
+                ctrl_c.check()
+                cost(t)
+
+            for s, t in enumerate(samples):
+                self.engine.watch = watch    # (a checkpoint rebuilds the engine)
+                self.engine.advance(t)
+                self.engine.watch = None
+                cost(t, period_done=True)
+                record.take()
+                if recording is not None:
+                    recording.at_period(record, t, last=s + 1 == len(samples))
+                if bar is not None:
+                    bar.set_postfix(events_per_s=f"{record.events_per_s():.3g}")
+                    bar.update()
+                if callback is not None:
+                    callback(self, s + 1)
+                ctrl_c.check()
+            if self.time < t_end:
+                self.engine.watch = watch
+                self.engine.advance(t_end)
+                self.engine.watch = None
         if bar is not None:
             bar.close()
         run = record.run(t_end)
         if recording is not None:
             recording.save(run, complete=True)
         return run
+
+
+class _CtrlC:
+    """Ctrl-C stops a run at the next engine slice even when Python drops it: its handler raises
+    KeyboardInterrupt wherever the main thread is, and one raised inside a finalizer (a weakref
+    callback, a ``__del__``, run by the garbage collector at any moment) is printed and ignored.
+    Inside the ``with``, SIGINT's default handler also notes the signal and :meth:`check` raises
+    it again. Another handler (the user's, or SIGINT ignored) is left alone."""
+
+    def __enter__(self) -> "_CtrlC":
+        self.pending, self.previous = False, None
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            self.previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        self.pending = True
+        raise KeyboardInterrupt
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt if a Ctrl-C came since the ``with`` began."""
+        if self.pending:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc) -> None:
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
 
 
 class RunCostWarning(UserWarning):

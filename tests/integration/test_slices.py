@@ -51,3 +51,24 @@ def test_a_quick_run_says_nothing(recwarn):
     sim = edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains.paper(50), seed=1)
     sim.run(2)
     assert not [w for w in recwarn if issubclass(w.category, simulation.RunCostWarning)]
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # the drop, shown
+def test_a_ctrl_c_dropped_by_a_finalizer_still_stops_the_run():
+    # Python's KeyboardInterrupt raised inside a finalizer (the garbage collector runs them at
+    # any moment; CI saw one in a weakref callback) is printed and ignored: the run went on
+    import signal
+
+    class Finalizer:
+        def __del__(self):
+            signal.raise_signal(signal.SIGINT)
+
+    def callback(sim, sample):
+        if sample == 1:
+            Finalizer()                                  # collected at once: the Ctrl-C is dropped
+
+    sim = edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains.paper(50), seed=1)
+    with pytest.raises(KeyboardInterrupt):
+        sim.run(5, callback=callback)
+    assert sim.time == pytest.approx(sim.container.period)   # stopped after the first period
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler   # handler given back

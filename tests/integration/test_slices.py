@@ -68,7 +68,12 @@ def test_a_ctrl_c_dropped_by_a_finalizer_still_stops_the_run():
             Finalizer()                                  # collected at once: the Ctrl-C is dropped
 
     sim = edmd.Simulation(edmd.SpaceGrainsCell(), edmd.Grains.paper(50), seed=1)
-    with pytest.raises(KeyboardInterrupt):
-        sim.run(5, callback=callback)
+    # Python's own handler, as at a terminal (a background job starts with SIGINT ignored)
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sim.run(5, callback=callback)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler   # given back
+    finally:
+        signal.signal(signal.SIGINT, before)
     assert sim.time == pytest.approx(sim.container.period)   # stopped after the first period
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler   # handler given back

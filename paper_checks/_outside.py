@@ -329,7 +329,7 @@ def _codes(run, log: bool = False):
     event engine's Simulation from the seed's initial state (its events logged if ``log``), a
     function making our soft engine's Simulation from that state, the LAMMPS contact law (with
     ``clip``, a run parameter, as :func:`_model` has it; ``finer``, another, divides its step),
-    the soft engine).
+    the soft engine; ``friction_cap``, a run parameter, our soft engine's friction bound).
     The soft engine and LAMMPS take the soft engine's contact law (at IMPACT_SPEED in a
     shaken box, at the container's default in a cell) and its time step made a sampled one."""
     import edmd
@@ -338,6 +338,7 @@ def _codes(run, log: bool = False):
     params = dict(run.params)
     engine, warmup, clip = params.pop("engine", "event"), params.pop("warmup"), params.pop("clip", False)
     finer = params.pop("finer", 1)                 # LAMMPS on a step this many times shorter
+    cap = params.pop("friction_cap", "positive")   # our soft engine's friction bound
     container, grains, _e, _o, fillings = split_parameters(params)
     options = {"log_size": 40 * grains.n_grains * run.n_periods} if log else None
     start = edmd.Simulation(container, grains, seed=run.seed, fillings=fillings, engine_options=options)
@@ -348,7 +349,8 @@ def _codes(run, log: bool = False):
     def ours_soft():
         return edmd.Simulation(container, grains, engine="soft", positions=start.positions,
                                velocities=start.velocities,
-                               engine_options={"impact_speed": impact, "dt": law["dt"], "threads": 1})
+                               engine_options={"impact_speed": impact, "dt": law["dt"], "threads": 1,
+                                               "friction_cap": cap})
     return engine, warmup, run.n_periods - warmup, start, ours_soft, law, soft
 
 

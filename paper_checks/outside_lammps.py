@@ -79,11 +79,15 @@ STICKING = "event-sticking"
 #: step) is worth in the cell's gas (added after the full run, whose soft engine sat 2-3 %
 #: above LAMMPS at every phase, each within its error).
 FINE = "lammps-fine"
+#: Our soft engine with LAMMPS' friction bound mu |F_n| (ours: mu max(F_n, 0)), the one law
+#: difference left between the two: what it is worth (added after the full run, whose soft
+#: engine sat 2-5 % above LAMMPS at every phase, each within its error).
+BOUND = "soft-lammps-bound"
 #: Each code's line in the figures (in this order) and its label.
 STYLE = {"lammps": ("C3", ":"), "soft": ("C0", "--"), "event": ("k", "-"), STICKING: ("0.55", (0, (5, 1))),
-         CLIPPED: ("C2", "-."), FINE: ("C1", ":")}
+         CLIPPED: ("C2", "-."), FINE: ("C1", ":"), BOUND: ("C0", ":")}
 LABEL = {STICKING: "event, the soft law's beta0", CLIPPED: "LAMMPS, attractive end clipped",
-         FINE: "LAMMPS, half the step"}
+         FINE: "LAMMPS, half the step", BOUND: "soft, LAMMPS' friction bound"}
 #: The other decks, Grains.paper (rough, eps 0.85, mu 0.3), partitions 1 mm thick where there
 #: are partitions (LAMMPS has no walls of zero thickness). ``runs``: (N, start), the start
 #: ``uniform`` or ``full`` (all grains in the first compartment); ``seeds`` per code;
@@ -98,19 +102,20 @@ CELLS = {
                "seeds": {"event": 2, "lammps": 2}, "warmup": 0, "periods": 100, "block": 20},
     # the paper's cell at a gas N (150 grains a compartment; the trap forms from about 2000)
     "cell": {"geometry": {**PAPER_CELL, "partition_thickness": 1e-3}, "runs": [(600, "uniform")],
-             "seeds": {"event": 4, "soft": 2, "lammps": 2, STICKING: 4, FINE: 2}, "warmup": 10, "periods": 30,
+             "seeds": {"event": 4, "soft": 2, "lammps": 2, STICKING: 4, FINE: 2, BOUND: 2}, "warmup": 10, "periods": 30,
              "block": 5},
     # one compartment past the onset (soft_clusters' compartment: N_c1 = 375 at eps 0.85), a
     # cluster from period 10-20 on
     "compartment": {"geometry": COMPARTMENT, "runs": [(800, "uniform")],
-                    "seeds": {"event": 4, "soft": 2, "lammps": 2, CLIPPED: 1, STICKING: 4}, "warmup": 20,
+                    "seeds": {"event": 4, "soft": 2, "lammps": 2, CLIPPED: 1, STICKING: 4, BOUND: 2}, "warmup": 20,
                     "periods": 40,
                     "block": 10},
 }
 QUICK_CELLS = {
     "eggers": {**CELLS["eggers"], "runs": [(200, "full"), (200, "uniform")], "seeds": {"event": 1, "lammps": 1},
                "periods": 12, "block": 4},
-    "cell": {**CELLS["cell"], "runs": [(100, "uniform")], "seeds": {"event": 1, "soft": 1, "lammps": 1, STICKING: 1},
+    "cell": {**CELLS["cell"], "runs": [(100, "uniform")],
+             "seeds": {"event": 1, "soft": 1, "lammps": 1, STICKING: 1, BOUND: 1},
              "warmup": 1, "periods": 2, "block": 1},
     "compartment": {**CELLS["compartment"], "runs": [(100, "uniform")], "seeds": {"event": 1, "lammps": 1},
                     "warmup": 1, "periods": 2, "block": 1},
@@ -137,11 +142,15 @@ def gas_plan(ctx: Context) -> list:
 
 def _code(engine: str, params: dict) -> dict:
     """A code's run parameters: ``engine`` and, for LAMMPS' clipped contacts, ``clip``; for
-    the sticking event engine, the soft law's tangential restitution of these grains here."""
+    LAMMPS on a shorter step, ``finer``; for our soft engine with LAMMPS' friction bound,
+    ``friction_cap``; for the sticking event engine, the soft law's tangential restitution of
+    these grains here."""
     if engine == CLIPPED:
         return {"engine": "lammps", "clip": True}
     if engine == FINE:
         return {"engine": "lammps", "finer": 2}
+    if engine == BOUND:
+        return {"engine": "soft", "friction_cap": "absolute"}
     if engine == STICKING:
         return {"engine": "event", "tangential_restitution": sticking_beta0(params)}
     return {"engine": engine}
@@ -396,12 +405,13 @@ def cell_rows(found, setup: dict, part: str, label: str) -> tuple[list[Check], d
     ref, rows = measured.get("lammps"), []
     if ref is None:
         return rows, measured
-    for e in ("soft", "event", STICKING, CLIPPED, FINE):
+    for e in ("soft", "event", STICKING, BOUND, CLIPPED, FINE):
         ours = measured.get(e)
         if ours is None or not len(ours["ke"]):
             continue
         who = {CLIPPED: "LAMMPS with clipped contacts", STICKING: "our event engine with the soft law's "
-               "beta0", FINE: "LAMMPS on half the step"}.get(e, f"our {e} engine")
+               "beta0", FINE: "LAMMPS on half the step",
+               BOUND: "our soft engine with LAMMPS' friction bound"}.get(e, f"our {e} engine")
         mine = [compared_phases(f"{label}: kinetic energy of a grain at four phases, {who} against LAMMPS [nJ]",
                                 ours["ke"], ref["ke"], 1e9),
                 profile_row(f"{label}: |z| profile over the four phases, {who} against LAMMPS (chi2 per bin)",

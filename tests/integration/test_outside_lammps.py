@@ -123,10 +123,10 @@ def test_the_blocks_and_the_profile_statistic():
 @needs_lammps
 def test_quick_check(tmp_path):
     rows = ol.run(Context(out=tmp_path, quick=True, jobs=1))
-    assert rows[0].passed and rows[0].ours == len(ol.plan(Context(out=tmp_path, quick=True))) == 13
+    assert rows[0].passed and rows[0].ours == len(ol.plan(Context(out=tmp_path, quick=True))) == 14
     # the gas (each scalar, merged hits and profile per engine), Eggers' a, b and N_c, the cell
-    # (energy and profile of three codes), the compartment (energy, profile, D, phase profiles)
-    assert sum("against LAMMPS" in r.quantity for r in rows) == 2 * (len(ol.SCALARS) + 1) + 1 + 3 + 6 + 4
+    # (energy and profile of four codes), the compartment (energy, profile, D, phase profiles)
+    assert sum("against LAMMPS" in r.quantity for r in rows) == 2 * (len(ol.SCALARS) + 1) + 1 + 3 + 8 + 4
     assert {r.status for r in rows[1:]} == {"INFO"}                     # a few periods inform
     eggers = [r for r in rows if r.quantity.startswith("Eggers' box (A")]
     assert len(eggers) == 2 and all(r.ours > 0 and r.paper > 0 for r in eggers)   # b and a fitted

@@ -154,3 +154,46 @@ def test_grain_never_leaves_the_cell():
     # the largest overlap: R/100 at twice the piston speed, sqrt(2) more against a wall
     assert worst < 0.05 * R
     assert sim.engine.stats["piston_collisions"] > 0
+
+
+@pytest.mark.parametrize("cap", ["positive", "absolute"])
+@pytest.mark.parametrize("partner", ["wall", "grain"])
+def test_the_friction_bound_of_a_sliding_contact(partner, cap):
+    """A spinning grain hitting the wall x = 0 (or a grain at rest) slides through the whole
+    contact, so its tangential impulse is mu times the normal load integrated over the contact: the
+    repulsive part only (``positive``, mu max(F_n, 0)) or all of it (``absolute``, LAMMPS' mu
+    |F_n|). The load from the linear spring-dashpot's exact solution, m_eff x'' = -(k x +
+    gamma x'), x(0) = 0; 800 steps a contact, where the integrator's impulses are within 2e-4
+    of it (4e-3 at the default 50)."""
+    mu, vn, spin = 0.3, 0.1, 2e3     # R spin = 1 m/s >> vn: the contact point slides all along
+    grains = edmd.Grains(n_grains=1 if partner == "wall" else 2, restitution=0.6, friction=mu, tc=0)
+    # a spinning grain, so that the contact stays where it began (a grain gliding past another
+    # would leave it early)
+    if partner == "wall":
+        pos, vel, om = [[R + 1e-7, 7.5e-3, 3e-3]], [[-vn, 0.0, 0.0]], [[0.0, 0.0, spin]]
+    else:
+        pos, vel = [[5e-3, 7.5e-3, 3e-3], [5e-3 + 2 * R + 1e-7, 7.5e-3, 3e-3]], [[vn, 0.0, 0.0], [0.0, 0.0, 0.0]]
+        om = [[0.0, 0.0, spin], [0.0, 0.0, 0.0]]
+    eng = SoftEngine(CELL, grains, pos, vel, om, friction_cap=cap, steps_per_contact=800)
+    m = grains.mass
+    m_eff, gamma = (m, eng.wall_damping) if partner == "wall" else (m / 2, eng.damping)
+    k = eng.stiffness
+    eng.advance(4 * eng.wall_contact_duration)
+    w0, zeta = math.sqrt(k / m_eff), gamma / (2 * math.sqrt(k * m_eff))
+    w = w0 * math.sqrt(1 - zeta**2)
+    t = np.linspace(0.0, math.pi / w, 200_001)            # the overlap x > 0 until pi / w
+    decay = np.exp(-zeta * w0 * t)
+    x, dx = vn / w * decay * np.sin(w * t), vn * decay * (np.cos(w * t) - zeta * w0 / w * np.sin(w * t))
+    force = k * x + gamma * dx
+    load = np.abs(force) if cap == "absolute" else np.maximum(force, 0.0)
+    impulse = mu * np.trapezoid(load, t) / m                # [m/s]
+    assert eng.stats["wall_collisions" if partner == "wall" else "collisions"] == 1
+    assert abs(eng.velocities[0, 1]) == pytest.approx(impulse, rel=1e-3)
+    # what separates the two bounds, the attractive end's load: 2 % (20 tolerances) here
+    attractive = mu * np.trapezoid(np.minimum(force, 0.0), t) / m
+    assert abs(attractive) > 0.015 * (mu * np.trapezoid(np.maximum(force, 0.0), t) / m)
+
+
+def test_the_friction_bound_is_a_known_one():
+    with pytest.raises(edmd.params.ParameterError, match="friction_cap='lammps' must be one of positive, absolute"):
+        SoftEngine(CELL, edmd.Grains(n_grains=1), [[5e-3, 5e-3, 0]], [[0, 0, 0]], friction_cap="lammps")

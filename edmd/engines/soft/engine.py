@@ -20,7 +20,8 @@ Decisions (the paper leaves them open):
   pair contact and its largest overlap at a given impact speed is sqrt(2) times larger.
 - The normal force is not clipped at zero: the linear dashpot then restitutes exactly eps
   (clipping its attractive tail would raise the restitution). An attractive normal force
-  transmits no friction (the bound is ``mu max(F_n, 0)``).
+  transmits no friction (the bound is ``mu max(F_n, 0)``; ``friction_cap="absolute"`` makes
+  it LAMMPS' ``mu |F_n|``).
 - A wall contact is the contact with the nearest point of a wall feature: side wall planes,
   partitions as closed face segments ``|z| <= h/2`` (so that their end edges are part of the
   same feature and the normal turns continuously from the face to the edge), pistons.
@@ -71,6 +72,8 @@ PROBE_EVERY, PROBE_SHARE = 16, 1 / 16
 TANGENTIAL_RELAXATION = 0.1
 #: Default Verlet-list skin, in grain radii.
 SKIN = 0.2
+#: The Coulomb bounds of the tangential force: mu max(F_n, 0) (the default), mu |F_n| (LAMMPS).
+FRICTION_CAPS = ("positive", "absolute")
 #: Grain-steps of one slice of the compiled integrator between two returns to Python (about
 #: a third of a second at 3e7 grain-steps/s).
 SLICE_GRAIN_STEPS = 10_000_000
@@ -217,6 +220,10 @@ class SoftEngine(Engine):
         each slice of steps runs on one thread or on all, whichever ran faster lately
         (:class:`ThreadChoice`: a parallel step waits for its slowest thread, so on a machine
         whose other cores are busy one thread is the faster).
+    friction_cap : {"positive", "absolute"}
+        The Coulomb bound of the tangential force: ``mu max(F_n, 0)`` (default: the attractive
+        end of a damped contact transmits no friction) or ``mu |F_n|``, LAMMPS' granular
+        bound (to compare with it, ``paper_checks/outside_lammps.py``).
 
     Examples
     --------
@@ -236,7 +243,9 @@ class SoftEngine(Engine):
     def __init__(self, container, grains, positions, velocities, angular_velocities=None,
                  time=0.0, dt=None, steps_per_contact=STEPS_PER_CONTACT,
                  tangential_stiffness=None, skin=None, accelerations=None,
-                 angular_accelerations=None, impact_speed=None, threads=None):
+                 angular_accelerations=None, impact_speed=None, threads=None, friction_cap="positive"):
+        if friction_cap not in FRICTION_CAPS:
+            raise ParameterError(f"friction_cap={friction_cap!r} must be one of {', '.join(FRICTION_CAPS)}")
         n = grains.n_grains
         most = numba.config.NUMBA_NUM_THREADS
         #: picks the threads of each slice (the default from PARALLEL_FROM grains on), or None
@@ -292,6 +301,7 @@ class SoftEngine(Engine):
         p[k.S_ROT] = float(mu.max() > 0 or any(g.friction > 0 for g in mix.species)
                            or any(f > 0 for row in materials for _e, f in row))
         p[k.S_SPECIES] = ns
+        p[k.S_ABS_CAP] = float(friction_cap == "absolute")
         for a, g in enumerate(mix.species):
             r = k.wall_row(p, a)
             p[r + k.SW_GAMMA], p[r + k.SW_MU] = self.wall_contacts[a].damping, g.friction
@@ -436,6 +446,7 @@ class SoftEngine(Engine):
                 "soft.wall_contact_duration": self.wall_contact_duration,
                 "soft.time_step": self.time_step, "soft.skin": float(self.params[k.S_SKIN]),
                 "soft.beta0_pair": b_pair, "soft.beta0_wall": b_wall, "soft.threads": self.threads,
+                "soft.friction_cap": FRICTION_CAPS[int(self.params[k.S_ABS_CAP])],
                 "soft.adaptive_threads": self.thread_choice is not None}
 
     # -- running ------------------------------------------------------------------------------

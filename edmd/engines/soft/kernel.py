@@ -47,11 +47,12 @@ _surface_distance = jit_inline(sf.surface_distance.py_func)
 GrainProps = namedtuple("GrainProps", "radius mass inertia species")
 
 # the float parameter array: a header (one stiffness for every contact, the Verlet skin, the
-# largest radius, whether any contact has friction, the number of species), then a row of
+# largest radius, whether any contact has friction, the number of species, 1 where friction
+# is bounded by mu |F_n| instead of mu max(F_n, 0)), then a row of
 # SW_SIZE numbers for each species against the walls, then a row of SPP_SIZE numbers for each
 # ordered pair of species, then a row of SSL_SIZE numbers for each slab and species (the
 # slab's material, or copies of the species' wall row)
-S_KN, S_SKIN, S_RADIUS, S_ROT, S_SPECIES, S_HEAD = range(6)
+S_KN, S_SKIN, S_RADIUS, S_ROT, S_SPECIES, S_ABS_CAP, S_HEAD = range(7)
 SW_GAMMA, SW_MU, SW_KT, SW_SIZE = range(4)
 SPP_GAMMA, SPP_MU, SPP_KT, SPP_SIZE = range(4)
 SSL_GAMMA, SSL_MU, SSL_SIZE = range(3)
@@ -183,18 +184,19 @@ def build_pairs(pos, ncell, cell_size, origin, periodic, box, reach, head, nxt, 
 
 # -- contact forces -------------------------------------------------------------------------------
 @jit
-def _tangential(gx, gy, gz, nx, ny, nz, fn, kt, mu):
+def _tangential(gx, gy, gz, nx, ny, nz, fn, kt, mu, absolute):
     """Tangential force (on the body whose contact point moves with g) and its magnitude law.
 
     ``F_t = -k_t g_t``, bounded by ``mu max(F_n, 0)`` (an attractive dashpot tail transmits no
-    friction); g_t is the part of g normal to n.
+    friction), or with ``absolute`` by ``mu |F_n|`` (LAMMPS' granular bound); g_t is the part
+    of g normal to n.
     """
     gn = gx * nx + gy * ny + gz * nz
     tx, ty, tz = gx - gn * nx, gy - gn * ny, gz - gn * nz
     gt = math.sqrt(tx * tx + ty * ty + tz * tz)
     if gt == 0.0:
         return 0.0, 0.0, 0.0
-    cap = mu * max(fn, 0.0)
+    cap = mu * (abs(fn) if absolute else max(fn, 0.0))
     c = kt
     if kt * gt > cap:
         c = cap / gt
@@ -202,10 +204,11 @@ def _tangential(gx, gy, gz, nx, ny, nz, fn, kt, mu):
 
 
 @jit
-def _wall_force(nx, ny, nz, overlap, ux, uy, uz, wx, wy, wz, kn, gam, kt, mu, radius, rot):
+def _wall_force(nx, ny, nz, overlap, ux, uy, uz, wx, wy, wz, kn, gam, kt, mu, radius, rot, absolute):
     """Force and torque of a wall touched with ``overlap`` > 0 [m]; n points from grain to wall.
 
-    (ux, uy, uz) is the grain's velocity relative to the wall, (wx, wy, wz) its spin. Returns
+    (ux, uy, uz) is the grain's velocity relative to the wall, (wx, wy, wz) its spin; ``rot``
+    whether it has friction, ``absolute`` its bound (:func:`_tangential`). Returns
     (F_x, F_y, F_z, T_x, T_y, T_z) [N, N m]. Scalars only (no array arguments in the hot loop).
     """
     vn = ux * nx + uy * ny + uz * nz                      # approach speed = d(overlap)/dt
@@ -216,7 +219,7 @@ def _wall_force(nx, ny, nz, overlap, ux, uy, uz, wx, wy, wz, kn, gam, kt, mu, ra
         gx = ux + radius * (wy * nz - wz * ny)
         gy = uy + radius * (wz * nx - wx * nz)
         gz = uz + radius * (wx * ny - wy * nx)
-        tx, ty, tz = _tangential(gx, gy, gz, nx, ny, nz, fn, kt, mu)
+        tx, ty, tz = _tangential(gx, gy, gz, nx, ny, nz, fn, kt, mu, absolute)
         fx += tx
         fy += ty
         fz += tz
@@ -275,7 +278,8 @@ def _wall_force_on(i, pistons, pos, pos_old, vel, omega, geom, params, props, co
             if (nx != 0.0) + (ny != 0.0) + (nz != 0.0) > 1:
                 counter = 1
         ax, ay, az, bx, by, bz = _wall_force(nx, ny, nz, overlap, vx, vy, vz - wall_vz,
-                                             wx, wy, wz, kn, g_f, kt, mu, radius, mu > 0.0)
+                                             wx, wy, wz, kn, g_f, kt, mu, radius, mu > 0.0,
+                                             params[S_ABS_CAP] != 0.0)
         fx += ax
         fy += ay
         fz += az
@@ -327,7 +331,7 @@ def _pair_force(i, j, pos, vel, omega, params, props, box, periodic):
         gx = rvx + ri * (wy * nz - wz * ny)
         gy = rvy + ri * (wz * nx - wx * nz)
         gz = rvz + ri * (wx * ny - wy * nx)
-        tx, ty, tz = _tangential(gx, gy, gz, nx, ny, nz, fn, kt, mu)
+        tx, ty, tz = _tangential(gx, gy, gz, nx, ny, nz, fn, kt, mu, params[S_ABS_CAP] != 0.0)
         fx += tx
         fy += ty
         fz += tz

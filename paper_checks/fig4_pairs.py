@@ -50,7 +50,7 @@ from ._records import cell_summary, spec
 from .diagonal import emptied_stage
 
 FULL = {"n": (3200, 4200), "seeds": tuple(range(1, 151)), "periods": 1200,
-        "variant_n": 4200, "variant_seeds": tuple(range(1, 16))}
+        "variant_n": 4200, "variant_seeds": tuple(range(1, 46))}
 QUICK = {"n": (1200,), "seeds": (1, 2), "periods": 60, "variant_n": 1200, "variant_seeds": (1,)}
 #: The paper's cell, then what each variant changes in it (a function of N: the run's
 #: parameters); the variants run at one N, after the paper's cell (a later stage).
@@ -486,12 +486,13 @@ def plot_pairs(every, n, emptied, threes):
     import matplotlib.pyplot as plt
     fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(18, 4.6), layout="constrained")
     for x, v in enumerate(VARIANTS):
-        k, total = pairs([rec for vv, nn, _s, rec in every if vv == v and nn == n])
+        recs = [rec for vv, nn, _s, rec in every if vv == v and nn == n]
+        k, total = pairs(recs)
         if total:
             lo, hi = wilson(k, total)
             ax.errorbar([x], [k / total], [[k / total - lo], [hi - k / total]], fmt="o", capsize=4, color="k")
-            ax.annotate(f"{k} of {total}", (x, hi), textcoords="offset points", xytext=(0, 4),
-                        ha="center", fontsize="x-small")
+            ax.annotate(f"{k} of {total}\n({len(recs)} runs)", (x, lo), textcoords="offset points",
+                        xytext=(0, -4), ha="center", va="top", fontsize="x-small")
     ax.axhline(1 / 3, color="0.5", ls=":", label="a random pair")
     ax.set_xticks(range(len(VARIANTS)), list(VARIANTS), rotation=15, fontsize="small")
     ax.set_ylim(0, 1)

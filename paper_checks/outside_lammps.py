@@ -105,9 +105,10 @@ CELLS = {
              "seeds": {"event": 4, "soft": 2, "lammps": 2, STICKING: 4, FINE: 2, BOUND: 2}, "warmup": 10, "periods": 30,
              "block": 5},
     # one compartment past the onset (soft_clusters' compartment: N_c1 = 375 at eps 0.85), a
-    # cluster from period 10-20 on
+    # cluster from period 10-20 on (seeds 3-4 of soft, LAMMPS and the bound added with the bound,
+    # whose 2 seeds put the cluster 9 % below our soft engine and 6 % below LAMMPS, z -1.8)
     "compartment": {"geometry": COMPARTMENT, "runs": [(800, "uniform")],
-                    "seeds": {"event": 4, "soft": 2, "lammps": 2, CLIPPED: 1, STICKING: 4, BOUND: 2}, "warmup": 20,
+                    "seeds": {"event": 4, "soft": 4, "lammps": 4, CLIPPED: 1, STICKING: 4, BOUND: 4}, "warmup": 20,
                     "periods": 40,
                     "block": 10},
 }
@@ -430,6 +431,11 @@ def cell_rows(found, setup: dict, part: str, label: str) -> tuple[list[Check], d
             mine = [dataclasses.replace(r, status="INFO", note=r.note + f"; a measured effect of {what}, not a "
                                         "code comparison") for r in mine]
         rows += mine
+    if BOUND in measured and "soft" in measured:    # the bound's effect, one law against the other
+        rows.append(dataclasses.replace(
+            compared_phases(f"{label}: kinetic energy of a grain at four phases, our soft engine with LAMMPS' "
+                            "friction bound against ours [nJ]", measured[BOUND]["ke"], measured["soft"]["ke"], 1e9),
+            status="INFO"))
     return rows, measured
 
 

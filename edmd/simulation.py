@@ -439,6 +439,7 @@ class _CtrlC:
             raise KeyboardInterrupt
 
     def __exit__(self, *exc) -> None:
+        self.pending = False             # taken: a watch left on an interrupted engine is quiet
         if self.previous is not None:
             signal.signal(signal.SIGINT, self.previous)
 

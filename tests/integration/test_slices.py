@@ -77,3 +77,4 @@ def test_a_ctrl_c_dropped_by_a_finalizer_still_stops_the_run():
     finally:
         signal.signal(signal.SIGINT, before)
     assert sim.time == pytest.approx(sim.container.period)   # stopped after the first period
+    sim.engine.advance(1.5 * sim.container.period)           # and the signal is not raised again

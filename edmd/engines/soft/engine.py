@@ -301,7 +301,7 @@ class SoftEngine(Engine):
         p[k.S_ROT] = float(mu.max() > 0 or any(g.friction > 0 for g in mix.species)
                            or any(f > 0 for row in materials for _e, f in row))
         p[k.S_SPECIES] = ns
-        p[k.S_ABS_CAP] = float(friction_cap == "absolute")
+        p[k.S_ABS_CAP] = FRICTION_CAPS.index(friction_cap)      # 0: mu max(F_n, 0), 1: mu |F_n|
         for a, g in enumerate(mix.species):
             r = k.wall_row(p, a)
             p[r + k.SW_GAMMA], p[r + k.SW_MU] = self.wall_contacts[a].damping, g.friction
